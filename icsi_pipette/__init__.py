@@ -1,0 +1,1 @@
+"""icsi-pipette."""

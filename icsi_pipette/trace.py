@@ -1,0 +1,90 @@
+"""The result every solver returns, and its conversion to SI columns (the only place it happens)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import tempfile
+from typing import Any
+
+import numpy as np
+
+from icsi_pipette.models.case import Case
+
+
+@dataclasses.dataclass(frozen=True)
+class Trace:
+    """Lateral deflection at one station x* along the tip.
+
+    t_star: (S,) times t* = f0 t; w_star: (S,) w(x*, t*) / a0; base_star: (S,) w*(0, t*) as
+    the solver realised it; meta: method-specific numbers (modes used, N, dt, tracking error...).
+    """
+
+    method: str
+    station: float
+    t_star: np.ndarray
+    w_star: np.ndarray
+    base_star: np.ndarray
+    meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def columns(self, case: Case) -> dict[str, np.ndarray]:
+        """Named output columns: t_star, w_star, base_star, and for physical cases t_s, base_m, w_m."""
+        cols = {"t_star": self.t_star, "w_star": self.w_star, "base_star": self.base_star}
+        if case.physical is not None:
+            f0, a0 = case.physical.frequency, case.physical.amplitude
+            cols |= {"t_s": self.t_star / f0, "base_m": self.base_star * a0, "w_m": self.w_star * a0}
+        return cols
+
+
+def atomic_write(path: str | os.PathLike, write) -> None:
+    """Write through a temporary file in the target folder, then rename: never half a file."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray], comments: dict[str, Any] | None = None) -> None:
+    """Columns of equal length to CSV with a header row; `comments` go first as '# key: value' lines."""
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as fh:
+            for k, v in (comments or {}).items():
+                fh.write(f"# {k}: {json.dumps(v) if not isinstance(v, str) else v}\n")
+            fh.write(",".join(names) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.10e")
+
+    atomic_write(path, write)
+
+
+def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    arr = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    return {n: np.atleast_1d(arr[n]) for n in arr.dtype.names}
+
+
+@dataclasses.dataclass(frozen=True)
+class Mode:
+    """One natural mode: omega in rad per unit t*, damping ratio kappa / (2 omega)."""
+
+    n: int
+    omega: float
+    damping_ratio: float
+
+    @property
+    def state(self) -> str:
+        if abs(self.damping_ratio - 1.0) < 1e-9:
+            return "critical"
+        return "underdamped" if self.damping_ratio < 1.0 else "overdamped"
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"n": self.n, "omega_star": self.omega, "damping_ratio": self.damping_ratio, "damping": self.state}

@@ -1,0 +1,526 @@
+"""Case files: one frozen `Case` is the single source of truth for every solver.
+
+A case is a TOML file in SI units, given either physically ([pipette], [fill], [medium],
+[membrane], [excitation]) or directly by the paper's dimensionless groups ([scaled]).
+Everything downstream reads `Case.groups` and `Case.base` (scaled, t* = f0 t, w* = w / a0);
+physical quantities are only used to convert results back to SI (`Case.physical`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+from importlib import resources
+from typing import Any, Callable
+
+import numpy as np
+
+from icsi_pipette.errors import CaseError
+from icsi_pipette.models.materials import FILL_NAMES, FILLS, GLASS
+
+TIPS = ("free", "spring", "pinned")
+KINDS = ("decaying_sine", "tanh_step", "sampled")
+ONSETS = ("impulsive", "smooth")
+FIDELITIES = ("default", "high")
+
+
+# ----------------------------------------------------------------------------- groups
+@dataclasses.dataclass(frozen=True)
+class Groups:
+    """The paper's dimensionless groups (eq. 10 with f0 used as a plain frequency).
+
+    lam = EI/(f0^2 L^4 rhoA), zeta = T/(f0^2 L^2 rhoA), kappa = c/(f0 rhoA),
+    eta = eps/f0, phi = k_L L^3/EI, psi = k_L/(mu_L f0) (reported only: the solvers use the
+    paper's spring limit, eq. 12). tip selects the boundary condition at x* = 1.
+    """
+
+    lam: float
+    zeta: float
+    kappa: float
+    eta: float
+    phi: float
+    tip: str
+    psi: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {"lambda": self.lam, "zeta": self.zeta, "kappa": self.kappa, "eta": self.eta,
+               "phi": self.phi, "tip": self.tip}
+        if self.psi is not None:
+            out["psi"] = self.psi
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseMotion:
+    """Scaled base history w*(0, t*) = S(t*) g(t*), with g the kind's shape.
+
+    decaying_sine: g = exp(-eta t) sin(2 pi t); tanh_step: g = tanh(step_rate t);
+    sampled: g = cubic interpolation of (t_samples, w_samples), 0 before the first sample and
+    held after the last. S = 1 (impulsive) or 1 - exp(-(t/onset_time)^2) (smooth).
+    """
+
+    kind: str
+    eta: float = 0.0
+    step_rate: float = 0.0
+    onset: str = "impulsive"
+    onset_time: float = 0.0
+    t_samples: tuple[float, ...] = ()
+    w_samples: tuple[float, ...] = ()
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return self._shape(t) * self._onset(t)
+
+    def _shape(self, t: np.ndarray) -> np.ndarray:
+        if self.kind == "decaying_sine":
+            return np.where(t >= 0, np.exp(-self.eta * t) * np.sin(2 * np.pi * t), 0.0)
+        if self.kind == "tanh_step":
+            return np.where(t >= 0, np.tanh(self.step_rate * t), 0.0)
+        return self._interpolant()(t)
+
+    def _onset(self, t: np.ndarray) -> np.ndarray:
+        if self.onset == "impulsive":
+            return np.ones_like(t)
+        return np.where(t >= 0, -np.expm1(-((t / self.onset_time) ** 2)), 0.0)
+
+    def _interpolant(self) -> Callable[[np.ndarray], np.ndarray]:
+        from scipy.interpolate import CubicSpline
+
+        ts, ws = np.asarray(self.t_samples), np.asarray(self.w_samples)
+        spline = CubicSpline(ts, ws, bc_type="natural")
+        return lambda t: np.where(t < ts[0], 0.0, np.where(t > ts[-1], ws[-1], spline(np.clip(t, ts[0], ts[-1]))))
+
+    def velocity(self, t: np.ndarray | float) -> np.ndarray:
+        """dw*(0,t*)/dt* (one-sided from the right at t = 0)."""
+        t = np.asarray(t, dtype=float)
+        g, s = self._shape(t), self._onset(t)
+        if self.kind == "decaying_sine":
+            dg = np.exp(-self.eta * t) * (2 * np.pi * np.cos(2 * np.pi * t) - self.eta * np.sin(2 * np.pi * t))
+        elif self.kind == "tanh_step":
+            dg = self.step_rate / np.cosh(self.step_rate * t) ** 2
+        else:
+            dg = self._interpolant_derivative()(t)
+        ds = np.zeros_like(t) if self.onset == "impulsive" else 2 * t / self.onset_time**2 * np.exp(-((t / self.onset_time) ** 2))
+        return np.where(t >= 0, dg * s + g * ds, 0.0)
+
+    def _interpolant_derivative(self) -> Callable[[np.ndarray], np.ndarray]:
+        from scipy.interpolate import CubicSpline
+
+        ts = np.asarray(self.t_samples)
+        d = CubicSpline(ts, np.asarray(self.w_samples), bc_type="natural").derivative()
+        return lambda t: np.where((t < ts[0]) | (t > ts[-1]), 0.0, d(np.clip(t, ts[0], ts[-1])))
+
+    @property
+    def initial_velocity(self) -> float:
+        """The base velocity jump at t* = 0+ that an impulsive start imposes on a beam at rest."""
+        return float(self.velocity(0.0))
+
+
+# ---------------------------------------------------------------------------- physical
+@dataclasses.dataclass(frozen=True)
+class Physical:
+    """SI parameters of a physically given case (the values after defaults and overrides)."""
+
+    length: float  # m
+    outer_diameter: float  # m
+    inner_diameter: float  # m
+    youngs_modulus: float  # Pa
+    glass_density: float  # kg/m^3
+    fill_material: str
+    fill_density: float  # kg/m^3
+    fill_source: str
+    damping: float  # c, kg/(m s)
+    contact: str
+    stiffness: float  # k_L, N/m
+    axial_force: float  # T, N (compressive, follower)
+    membrane_viscosity: float | None  # mu_L, N s/m
+    amplitude: float  # a0, m
+    frequency: float  # f0, Hz
+    decay_rate: float  # eps, 1/s
+    step_rate: float  # tau0, 1/s
+    onset_time: float  # s
+
+    @property
+    def area_glass(self) -> float:
+        return math.pi * (self.outer_diameter**2 - self.inner_diameter**2) / 4
+
+    @property
+    def area_bore(self) -> float:
+        return math.pi * self.inner_diameter**2 / 4
+
+    @property
+    def second_moment(self) -> float:
+        return math.pi * (self.outer_diameter**4 - self.inner_diameter**4) / 64
+
+    @property
+    def bending_stiffness(self) -> float:
+        """EI [N m^2]."""
+        return self.youngs_modulus * self.second_moment
+
+    @property
+    def mass_per_length(self) -> float:
+        """rhoA [kg/m]: glass wall plus the fill in the bore."""
+        return self.glass_density * self.area_glass + self.fill_density * self.area_bore
+
+    def groups(self) -> Groups:
+        ei, rho_a, f0, ell = self.bending_stiffness, self.mass_per_length, self.frequency, self.length
+        psi = None
+        if self.membrane_viscosity is not None and self.contact == "spring":
+            psi = self.stiffness / (self.membrane_viscosity * f0)
+        return Groups(
+            lam=ei / (f0**2 * ell**4 * rho_a),
+            zeta=self.axial_force / (f0**2 * ell**2 * rho_a),
+            kappa=self.damping / (f0 * rho_a),
+            eta=self.decay_rate / f0,
+            phi=self.stiffness * ell**3 / ei if self.contact == "spring" else 0.0,
+            tip=self.contact,
+            psi=psi,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class MujocoSettings:
+    """The [mujoco] table: discretisation of the MuJoCo chain (issue 3 gives the meaning)."""
+
+    segments: int | None = None  # N hinged capsules; None = the fidelity's default
+    timestep_star: float | None = None  # dt in units of 1/f0; None = automatic
+    fidelity: str = "default"
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """A whole experiment. `groups` and `base` are what the solvers read."""
+
+    name: str
+    groups: Groups
+    base: BaseMotion
+    periods: float  # t*_end
+    samples: int
+    physical: Physical | None = None
+    mujoco: MujocoSettings = MujocoSettings()
+    source: str = ""
+
+    @property
+    def is_physical(self) -> bool:
+        return self.physical is not None
+
+    def time_grid(self) -> np.ndarray:
+        """Output times t* (samples,), from 0 to periods inclusive."""
+        return np.linspace(0.0, self.periods, self.samples)
+
+    def replace(self, **changes: Any) -> "Case":
+        return dataclasses.replace(self, **changes)
+
+
+# ----------------------------------------------------------------------------- reading
+class _Table:
+    """Typed, range-checked access to one TOML table; remembers which keys were read."""
+
+    def __init__(self, name: str, data: Any, where: str):
+        if not isinstance(data, dict):
+            raise CaseError(f"{where}: [{name}] must be a table")
+        self.name, self.data, self.where, self.used = name, data, where, set()
+
+    def _fail(self, key: str, msg: str) -> CaseError:
+        return CaseError(f"{self.where}: {self.name}.{key}: {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def number(self, key: str, default: float | None = None, *, lo: float | None = None,
+               lo_open: bool = False, hi: float | None = None, required: bool = False) -> float | None:
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise self._fail(key, f"missing (required; {_range_text(lo, lo_open, hi)})")
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self._fail(key, f"must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self._fail(key, f"must be finite, got {v}")
+        if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
+            raise self._fail(key, f"{v:g} is out of range ({_range_text(lo, lo_open, hi)})")
+        return v
+
+    def integer(self, key: str, default: int | None, *, lo: int, hi: int) -> int | None:
+        self.used.add(key)
+        if key not in self.data:
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self._fail(key, f"must be a whole number, got {v!r}")
+        if not lo <= v <= hi:
+            raise self._fail(key, f"{v} is out of range ({lo} to {hi})")
+        return v
+
+    def choice(self, key: str, options: tuple[str, ...], default: str | None = None) -> str:
+        self.used.add(key)
+        v = self.data.get(key, default)
+        if v is None:
+            raise self._fail(key, f"missing (one of {', '.join(options)})")
+        if v not in options:
+            raise self._fail(key, f"{v!r} is not one of {', '.join(options)}")
+        return v
+
+    def string(self, key: str) -> str | None:
+        self.used.add(key)
+        v = self.data.get(key)
+        if v is not None and not isinstance(v, str):
+            raise self._fail(key, f"must be a string, got {v!r}")
+        return v
+
+    def sub(self, key: str) -> "_Table | None":
+        self.used.add(key)
+        return _Table(f"{self.name}.{key}", self.data[key], self.where) if key in self.data else None
+
+    def done(self) -> None:
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            raise self._fail(extra[0], "unknown key")
+
+
+def _range_text(lo: float | None, lo_open: bool, hi: float | None) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}")
+    return "accepted: " + (" and ".join(parts) if parts else "any finite number")
+
+
+_PHYSICAL_TABLES = ("pipette", "fill", "medium", "membrane", "excitation")
+_ALL_TABLES = ("case", *_PHYSICAL_TABLES, "scaled", "output", "mujoco")
+
+
+def bundled_dir() -> pathlib.Path:
+    return pathlib.Path(str(resources.files("icsi_pipette.models") / "cases"))
+
+
+def bundled_cases() -> list[str]:
+    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
+
+
+def resolve(spec: str | pathlib.Path) -> pathlib.Path:
+    """A case path, or the name of a bundled case (`fig5_mercury`)."""
+    p = pathlib.Path(spec)
+    if p.is_file():
+        return p
+    q = bundled_dir() / f"{spec}.toml"
+    if q.is_file():
+        return q
+    raise CaseError(f"{spec}: no such case file or bundled case (bundled: {', '.join(bundled_cases())})")
+
+
+def load(spec: str | pathlib.Path) -> Case:
+    """Read and validate a case file (path or bundled name)."""
+    path = resolve(spec)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{path}: not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CaseError(f"{path}: cannot read: {e}") from None
+    return from_dict(data, where=str(path), name=path.stem, base_dir=path.parent)
+
+
+def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case",
+              base_dir: pathlib.Path | None = None) -> Case:
+    """Validate a case given as a parsed TOML mapping."""
+    for key in data:
+        if key not in _ALL_TABLES:
+            raise CaseError(f"{where}: [{key}]: unknown table (accepted: {', '.join(_ALL_TABLES)})")
+    meta = _Table("case", data.get("case", {}), where)
+    name = meta.string("name") or name
+    meta.string("description")
+    meta.done()
+
+    physical_given = [t for t in _PHYSICAL_TABLES if t in data]
+    if "scaled" in data:
+        extra = [t for t in physical_given if t != "excitation"]
+        if extra:
+            raise CaseError(f"{where}: [{extra[0]}]: give either [scaled] or the physical tables, not both")
+        groups, base, physical = _read_scaled(data, where, base_dir)
+    else:
+        if "pipette" not in data:
+            raise CaseError(f"{where}: [pipette]: missing (or give the groups in [scaled])")
+        physical = _read_physical(data, where)
+        groups = physical.groups()
+        base = _read_base_physical(data, physical, where, base_dir)
+
+    out = _Table("output", data.get("output", {}), where)
+    periods = out.number("periods", 6.0, lo=0.0, lo_open=True, hi=1e4)
+    samples = out.integer("samples", 3001, lo=2, hi=10_000_000)
+    out.done()
+
+    mj = _Table("mujoco", data.get("mujoco", {}), where)
+    segments = mj.integer("segments", None, lo=2, hi=2000)
+    fidelity = mj.choice("fidelity", FIDELITIES, "default")
+    dt_s = mj.number("timestep", None, lo=0.0, lo_open=True)
+    dt_star = mj.number("timestep_star", None, lo=0.0, lo_open=True)
+    if dt_s is not None and dt_star is not None:
+        raise CaseError(f"{where}: mujoco.timestep: give timestep [s] or timestep_star [1/f0], not both")
+    if dt_s is not None:
+        if physical is None:
+            raise CaseError(f"{where}: mujoco.timestep: a scaled case has no seconds; use timestep_star [1/f0]")
+        dt_star = dt_s * physical.frequency
+    mj.done()
+    return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
+                mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where)
+
+
+def _read_physical(data: dict[str, Any], where: str) -> Physical:
+    p = _Table("pipette", data["pipette"], where)
+    length = p.number("length", required=True, lo=0.0, lo_open=True)
+    do = p.number("outer_diameter", required=True, lo=0.0, lo_open=True)
+    di = p.number("inner_diameter", required=True, lo=0.0)
+    if di >= do:
+        raise CaseError(f"{where}: pipette.inner_diameter: {di:g} must be smaller than outer_diameter {do:g}")
+    if do >= length:
+        raise CaseError(f"{where}: pipette.outer_diameter: {do:g} must be smaller than length {length:g} (a slender beam)")
+    e_mod = p.number("youngs_modulus", required=True, lo=0.0, lo_open=True)
+    rho_g = p.number("density", GLASS.density, lo=0.0, lo_open=True)
+    p.done()
+
+    f = _Table("fill", data.get("fill", {}), where)
+    material = f.choice("material", FILL_NAMES, "empty")
+    if material == "custom":
+        rho_f = f.number("density", required=True, lo=0.0)
+        src = f.string("source") or "custom (case file)"
+    else:
+        rho_f = f.number("density", FILLS[material].density, lo=0.0)
+        src = FILLS[material].source if not f.has("density") else "overridden in case file"
+        f.string("source")
+    f.done()
+
+    m = _Table("medium", data.get("medium", {}), where)
+    c = m.number("damping", 0.0, lo=0.0)
+    m.done()
+
+    mb = _Table("membrane", data.get("membrane", {}), where)
+    contact = mb.choice("contact", TIPS, "free")
+    k = mb.number("stiffness", None, lo=0.0, lo_open=True)
+    if contact == "spring" and k is None:
+        raise CaseError(f"{where}: membrane.stiffness: missing (required for contact = spring; accepted: > 0 N/m)")
+    t_ax = mb.number("axial_force", None, lo=0.0)
+    mu = mb.number("viscosity", None, lo=0.0, lo_open=True)
+    ind = mb.sub("indentation")
+    if ind is not None:
+        if t_ax is not None:
+            raise CaseError(f"{where}: membrane.axial_force: give axial_force or [membrane.indentation], not both")
+        t_ax = indentation_force(ind)
+    mb.done()
+    if contact == "free" and t_ax:
+        raise CaseError(f"{where}: membrane.axial_force: needs contact = spring or pinned (a free tip carries no load)")
+
+    x = _Table("excitation", data.get("excitation", {}), where)
+    kind = x.choice("kind", KINDS, "decaying_sine")
+    a0 = x.number("amplitude", required=True, lo=0.0, lo_open=True)
+    f0 = x.number("frequency", required=True, lo=0.0, lo_open=True)
+    eps = x.number("decay_rate", 0.0, lo=0.0)
+    tau0 = x.number("step_rate", None, lo=0.0, lo_open=True)
+    if kind == "tanh_step" and tau0 is None:
+        raise CaseError(f"{where}: excitation.step_rate: missing (required for kind = tanh_step; accepted: > 0 1/s)")
+    onset = x.choice("onset", ONSETS, "impulsive")
+    t_on = x.number("onset_time", None, lo=0.0, lo_open=True)
+    if onset == "smooth" and t_on is None:
+        raise CaseError(f"{where}: excitation.onset_time: missing (required for onset = smooth; accepted: > 0 s)")
+    x.string("file")
+    x.done()
+    return Physical(length=length, outer_diameter=do, inner_diameter=di, youngs_modulus=e_mod,
+                    glass_density=rho_g, fill_material=material, fill_density=rho_f, fill_source=src,
+                    damping=c, contact=contact, stiffness=k if contact == "spring" else 0.0,
+                    axial_force=t_ax or 0.0, membrane_viscosity=mu, amplitude=a0, frequency=f0,
+                    decay_rate=eps, step_rate=tau0 or 0.0, onset_time=t_on or 0.0)
+
+
+def indentation_force(t: _Table) -> float:
+    """Axial force of eq. (2): T = 2 pi r sigma cos(theta), sigma = k_D (S2 - S1)/S0.
+
+    S0 = 4 pi R^2 (undeformed oocyte), S1 = 2 pi R h (spherical cap), S2 = pi r d (cone).
+    projection = "sin" uses sin(theta) instead (the reading that gives 10.7 uN at 65 %).
+    """
+    radius = t.number("oocyte_radius", required=True, lo=0.0, lo_open=True)
+    k_d = t.number("dilation_modulus", required=True, lo=0.0)
+    r = t.number("fold_radius", required=True, lo=0.0)
+    d = t.number("cone_slant", required=True, lo=0.0)
+    h = t.number("cap_height", required=True, lo=0.0)
+    theta = math.radians(t.number("angle_deg", required=True, lo=0.0, hi=90.0))
+    proj = t.choice("projection", ("cos", "sin"), "cos")
+    t.done()
+    sigma = k_d * (math.pi * r * d - 2 * math.pi * radius * h) / (4 * math.pi * radius**2)
+    if sigma < 0:
+        raise CaseError(f"{t.where}: {t.name}: the cone area pi r d is smaller than the cap 2 pi R h (membrane in compression)")
+    return 2 * math.pi * r * sigma * (math.cos(theta) if proj == "cos" else math.sin(theta))
+
+
+def _read_scaled(data: dict[str, Any], where: str, base_dir: pathlib.Path | None) -> tuple[Groups, BaseMotion, None]:
+    s = _Table("scaled", data["scaled"], where)
+    tip = s.choice("tip", TIPS, "free")
+    g = Groups(
+        lam=s.number("lambda", required=True, lo=0.0, lo_open=True),
+        zeta=s.number("zeta", 0.0, lo=0.0),
+        kappa=s.number("kappa", 0.0, lo=0.0),
+        eta=s.number("eta", 0.0, lo=0.0),
+        phi=s.number("phi", 0.0, lo=0.0),
+        tip=tip,
+        psi=s.number("psi", None, lo=0.0, lo_open=True),
+    )
+    if tip == "spring" and g.phi == 0.0:
+        raise CaseError(f"{where}: scaled.phi: must be > 0 for tip = spring (or use tip = free)")
+    if tip == "free" and (g.phi or g.zeta):
+        raise CaseError(f"{where}: scaled.{'phi' if g.phi else 'zeta'}: needs tip = spring or pinned (a free tip carries no load)")
+    if tip == "pinned" and g.phi:
+        raise CaseError(f"{where}: scaled.phi: not used with tip = pinned (leave it out)")
+    step_rate = s.number("step_rate", None, lo=0.0, lo_open=True)
+    onset_time = s.number("onset_time", None, lo=0.0, lo_open=True)
+    s.done()
+    x = _Table("excitation", data.get("excitation", {}), where)
+    kind = x.choice("kind", KINDS, "decaying_sine")
+    onset = x.choice("onset", ONSETS, "impulsive")
+    file = x.string("file")
+    x.done()
+    if kind == "tanh_step" and step_rate is None:
+        raise CaseError(f"{where}: scaled.step_rate: missing (required for kind = tanh_step; accepted: > 0, tau0/f0)")
+    if onset == "smooth" and onset_time is None:
+        raise CaseError(f"{where}: scaled.onset_time: missing (required for onset = smooth; accepted: > 0, f0 t_on)")
+    ts, ws = _read_samples(file, kind, where, base_dir, scale_t=1.0, scale_w=1.0, columns=("t_star", "w_star"))
+    base = BaseMotion(kind=kind, eta=g.eta, step_rate=step_rate or 0.0, onset=onset,
+                      onset_time=onset_time or 0.0, t_samples=ts, w_samples=ws)
+    return g, base, None
+
+
+def _read_base_physical(data: dict[str, Any], p: Physical, where: str, base_dir: pathlib.Path | None) -> BaseMotion:
+    x = data.get("excitation", {})
+    kind, onset = x.get("kind", "decaying_sine"), x.get("onset", "impulsive")
+    ts, ws = _read_samples(x.get("file"), kind, where, base_dir, scale_t=p.frequency, scale_w=1.0 / p.amplitude,
+                           columns=("t_s", "base_m"))
+    return BaseMotion(kind=kind, eta=p.decay_rate / p.frequency, step_rate=p.step_rate / p.frequency,
+                      onset=onset, onset_time=p.onset_time * p.frequency, t_samples=ts, w_samples=ws)
+
+
+def _read_samples(file: str | None, kind: str, where: str, base_dir: pathlib.Path | None, *,
+                  scale_t: float, scale_w: float, columns: tuple[str, str]) -> tuple[tuple, tuple]:
+    """A sampled base history: a CSV with a header naming `columns` (SI for physical cases)."""
+    if kind != "sampled":
+        if file is not None:
+            raise CaseError(f"{where}: excitation.file: only with kind = sampled")
+        return (), ()
+    if file is None:
+        raise CaseError(f"{where}: excitation.file: missing (required for kind = sampled: a CSV with columns {', '.join(columns)})")
+    path = (base_dir or pathlib.Path.cwd()) / file
+    try:
+        arr = np.genfromtxt(path, delimiter=",", names=True)
+    except (OSError, ValueError) as e:
+        raise CaseError(f"{where}: excitation.file: cannot read {path}: {e}") from None
+    if arr.dtype.names is None or not set(columns) <= set(arr.dtype.names):
+        raise CaseError(f"{where}: excitation.file: {path} needs the columns {', '.join(columns)}")
+    t, w = np.atleast_1d(arr[columns[0]]) * scale_t, np.atleast_1d(arr[columns[1]]) * scale_w
+    if len(t) < 4 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(w))) or np.any(np.diff(t) <= 0):
+        raise CaseError(f"{where}: excitation.file: {path} needs at least 4 finite rows with increasing time")
+    if t[0] < 0 or abs(w[0]) > 1e-12 * max(1.0, np.abs(w).max()):
+        raise CaseError(f"{where}: excitation.file: the base must start at rest at the origin (t >= 0, first value 0)")
+    return tuple(t.tolist()), tuple(w.tolist())
