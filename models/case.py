@@ -112,6 +112,34 @@ class BaseMotion:
         d = CubicSpline(ts, np.asarray(self.w_samples), bc_type="natural").derivative()
         return lambda t: np.where((t < ts[0]) | (t > ts[-1]), 0.0, d(np.clip(t, ts[0], ts[-1])))
 
+    def acceleration(self, t: np.ndarray | float) -> np.ndarray:
+        """d^2 w*(0,t*)/dt*^2 for t* > 0 (the impulsive start's jump is in `initial_velocity`)."""
+        t = np.asarray(t, dtype=float)
+        g, s = self._shape(t), self._onset(t)
+        if self.kind == "decaying_sine":
+            e, w = np.exp(-self.eta * t), 2 * np.pi
+            dg = e * (w * np.cos(w * t) - self.eta * np.sin(w * t))
+            ddg = e * ((self.eta**2 - w**2) * np.sin(w * t) - 2 * self.eta * w * np.cos(w * t))
+        elif self.kind == "tanh_step":
+            th = np.tanh(self.step_rate * t)
+            dg = self.step_rate * (1 - th**2)
+            ddg = -2 * self.step_rate**2 * th * (1 - th**2)
+        else:
+            from scipy.interpolate import CubicSpline
+
+            ts = np.asarray(self.t_samples)
+            sp = CubicSpline(ts, np.asarray(self.w_samples), bc_type="natural")
+            inside = (t >= ts[0]) & (t <= ts[-1])
+            tc = np.clip(t, ts[0], ts[-1])
+            dg = np.where(inside, sp.derivative()(tc), 0.0)
+            ddg = np.where(inside, sp.derivative(2)(tc), 0.0)
+        if self.onset == "impulsive":
+            return np.where(t >= 0, ddg, 0.0)
+        u = (t / self.onset_time) ** 2
+        ds = 2 * t / self.onset_time**2 * np.exp(-u)
+        dds = (2 / self.onset_time**2) * (1 - 2 * u) * np.exp(-u)
+        return np.where(t >= 0, ddg * s + 2 * dg * ds + g * dds, 0.0)
+
     @property
     def initial_velocity(self) -> float:
         """The base velocity jump at t* = 0+ that an impulsive start imposes on a beam at rest."""
