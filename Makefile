@@ -1,0 +1,20 @@
+# The two quick-start commands are `make demo` and `make test`; both do all set-up first.
+.PHONY: setup demo test bench clean
+CASE ?= fig5_mercury
+OUT ?= out
+
+setup:
+	./scripts/setup.sh
+
+demo: setup
+	.venv/bin/pipette groups $(CASE)
+	.venv/bin/pipette compare $(CASE) --out $(OUT)/$(CASE).png
+
+test: setup
+	.venv/bin/python -m pytest
+
+bench: setup
+	.venv/bin/python bench/run_all.py
+
+clean:
+	rm -rf $(OUT) .pytest_cache

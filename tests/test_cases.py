@@ -1,0 +1,216 @@
+"""Case files: the groups of the paper's cases, every error path, the CLI contract."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from icsi_pipette import cli
+from icsi_pipette.errors import CaseError
+from icsi_pipette.models import case
+
+# Values checked in ../shared/PHYSICS-NOTES.md, printed there to 4 significant digits (kappa to
+# 4 with the paper's rounded A = 2.827e-11): a relative tolerance of 5e-4 covers that rounding.
+NOTES = {
+    "empty": {"lam": 5.384, "kappa": 64.36, "eta": 0.1667, "phi": 32.6},
+    "mercury": {"lam": 0.4675, "kappa": 5.589, "eta": 0.1667, "phi": 32.6},
+}
+
+
+@pytest.mark.parametrize("fill", ["empty", "mercury"])
+def test_paper_groups_match_notes(fill):
+    g5 = case.load(f"fig5_{fill}").groups
+    g6 = case.load(f"fig6_{fill}").groups
+    for key in ("lam", "kappa", "eta"):
+        assert getattr(g5, key) == pytest.approx(NOTES[fill][key], rel=5e-4)
+    assert g6.phi == pytest.approx(NOTES[fill]["phi"], rel=5e-4)
+    assert case.load(f"fig4_{fill}").groups.kappa == 0.0
+
+
+def test_fig6_axial_force_reproduces_printed_zeta():
+    # The bundled T values are chosen to give the printed zeta (the notes: 3.40 uN and 2.27 uN).
+    assert case.load("fig6_empty").groups.zeta == pytest.approx(1.204, rel=5e-4)
+    assert case.load("fig6_mercury").groups.zeta == pytest.approx(0.07, rel=5e-4)
+
+
+def test_indentation_eq2_matches_notes():
+    # Notes: eq. (2) with the 65 % data gives sigma = 0.092 N/m and T = 18.5 uN (10.7 uN with sin).
+    c = case.load("indent65_empty")
+    p = c.physical
+    t = c.groups.zeta * p.frequency**2 * p.length**2 * p.mass_per_length
+    assert t == pytest.approx(18.5e-6, rel=3e-3)
+    data = _physical()
+    data["membrane"] = {"contact": "spring", "stiffness": 0.45, "indentation": {
+        "oocyte_radius": 50e-6, "dilation_modulus": 0.45, "fold_radius": 37.1e-6, "cone_slant": 63e-6,
+        "cap_height": 3e-6, "angle_deg": 30.0, "projection": "sin"}}
+    c2 = case.from_dict(data)
+    p2 = c2.physical
+    t2 = c2.groups.zeta * p2.frequency**2 * p2.length**2 * p2.mass_per_length
+    assert t2 == pytest.approx(10.7e-6, rel=3e-3)
+
+
+def test_scaled_and_physical_forms_agree():
+    for fig in ("fig4", "fig5", "fig6"):
+        for fill in ("empty", "mercury"):
+            gp, gs = case.load(f"{fig}_{fill}").groups, case.load(f"{fig}_{fill}_scaled").groups
+            assert gp.tip == gs.tip
+            # the printed groups are rounded to 2-4 digits; eta 0.17 vs 1000/6000
+            for key in ("lam", "zeta", "kappa", "eta", "phi"):
+                assert getattr(gp, key) == pytest.approx(getattr(gs, key), rel=0.025, abs=1e-12)
+
+
+def test_mercury_mass_is_glass_plus_core():
+    p = case.load("fig5_mercury").physical
+    assert p.mass_per_length == pytest.approx(2290 * 2.827e-11 + 13543 * 5.027e-11, rel=1e-3)
+    assert p.second_moment == pytest.approx(2.898e-22, rel=1e-3)  # the paper's I
+
+
+def test_base_motion_shapes():
+    c = case.load("fig5_mercury")
+    t = np.linspace(0, 3, 301)
+    assert np.allclose(c.base(t), np.exp(-c.groups.eta * t) * np.sin(2 * np.pi * t))
+    assert c.base.initial_velocity == pytest.approx(2 * np.pi)  # the impulsive start
+    smooth = case.from_dict(_physical(excitation={"onset": "smooth", "onset_time": 1e-4}))
+    assert smooth.base.initial_velocity == 0.0
+    assert smooth.base.onset_time == pytest.approx(0.6)  # f0 t_on
+    step = case.load("fig3_empty")
+    assert step.base.step_rate == pytest.approx(100.0)
+    assert step.base(10.0) == pytest.approx(1.0)
+
+
+def test_sampled_base(tmp_path):
+    t = np.linspace(0, 1e-3, 200)
+    b = 12e-6 * np.sin(2 * np.pi * 6000 * t) * np.exp(-1000 * t)
+    (tmp_path / "base.csv").write_text("t_s,base_m\n" + "\n".join(f"{x:.17g},{y:.17g}" for x, y in zip(t, b)))
+    data = _physical(excitation={"kind": "sampled", "file": "base.csv"})
+    data["excitation"].pop("decay_rate")
+    (tmp_path / "c.toml").write_text(_toml(data))
+    c = case.load(tmp_path / "c.toml")
+    ts = np.linspace(0, 5, 50)
+    assert np.allclose(c.base(ts), np.exp(-ts / 6) * np.sin(2 * np.pi * ts), atol=1e-4)
+
+
+# ------------------------------------------------------------------------------ errors
+def _physical(**over):
+    data = {
+        "pipette": {"length": 1.1e-3, "outer_diameter": 10e-6, "inner_diameter": 8e-6,
+                    "youngs_modulus": 63.4e9, "density": 2290.0},
+        "fill": {"material": "mercury"},
+        "medium": {"damping": 0.025},
+        "membrane": {"contact": "free"},
+        "excitation": {"kind": "decaying_sine", "amplitude": 12e-6, "frequency": 6000.0, "decay_rate": 1000.0},
+    }
+    for table, values in over.items():
+        data.setdefault(table, {}).update(values)
+    return data
+
+
+def _toml(data):
+    lines = []
+    for table, values in data.items():
+        lines.append(f"[{table}]")
+        for k, v in values.items():
+            lines.append(f"{k} = {json.dumps(v)}")
+    return "\n".join(lines) + "\n"
+
+
+BAD = [
+    ({"pipette": {"inner_diameter": 10e-6}}, "pipette.inner_diameter"),
+    ({"pipette": {"inner_diameter": 12e-6}}, "pipette.inner_diameter"),
+    ({"pipette": {"length": -1e-3}}, "pipette.length"),
+    ({"pipette": {"outer_diameter": 0.0}}, "pipette.outer_diameter"),
+    ({"pipette": {"youngs_modulus": float("nan")}}, "pipette.youngs_modulus"),
+    ({"pipette": {"youngs_modulus": "stiff"}}, "pipette.youngs_modulus"),
+    ({"pipette": {"colour": "blue"}}, "pipette.colour"),
+    ({"fill": {"material": "gold"}}, "fill.material"),
+    ({"fill": {"material": "custom"}}, "fill.density"),
+    ({"medium": {"damping": -1.0}}, "medium.damping"),
+    ({"membrane": {"contact": "glued"}}, "membrane.contact"),
+    ({"membrane": {"contact": "spring"}}, "membrane.stiffness"),
+    ({"membrane": {"axial_force": 1e-6}}, "membrane.axial_force"),
+    ({"excitation": {"kind": "square"}}, "excitation.kind"),
+    ({"excitation": {"amplitude": 0.0}}, "excitation.amplitude"),
+    ({"excitation": {"kind": "tanh_step"}}, "excitation.step_rate"),
+    ({"excitation": {"onset": "smooth"}}, "excitation.onset_time"),
+    ({"excitation": {"kind": "sampled"}}, "excitation.file"),
+    ({"output": {"samples": 1}}, "output.samples"),
+    ({"output": {"periods": 0}}, "output.periods"),
+    ({"mujoco": {"segments": 1}}, "mujoco.segments"),
+    ({"mujoco": {"timestep": -1e-8}}, "mujoco.timestep"),
+    ({"holder": {"mass": 1.0}}, "[holder]"),
+]
+
+
+@pytest.mark.parametrize("over,field", BAD, ids=[f for _, f in BAD])
+def test_bad_physical_fields_name_the_field(over, field):
+    with pytest.raises(CaseError) as e:
+        case.from_dict(_physical(**over), where="x.toml")
+    msg = str(e.value)
+    assert field in msg and "\n" not in msg
+
+
+def test_missing_required_field():
+    data = _physical()
+    del data["pipette"]["youngs_modulus"]
+    with pytest.raises(CaseError, match=r"pipette.youngs_modulus: missing"):
+        case.from_dict(data)
+    data = _physical()
+    del data["excitation"]["frequency"]
+    with pytest.raises(CaseError, match=r"excitation.frequency: missing"):
+        case.from_dict(data)
+
+
+@pytest.mark.parametrize("scaled,field", [
+    ({"lambda": 0.0}, "scaled.lambda"),
+    ({"lambda": 1.0, "kappa": -2.0}, "scaled.kappa"),
+    ({"lambda": 1.0, "tip": "spring"}, "scaled.phi"),
+    ({"lambda": 1.0, "zeta": 1.0}, "scaled.zeta"),
+    ({"lambda": 1.0, "tip": "pinned", "phi": 3.0}, "scaled.phi"),
+    ({"lambda": 1.0, "beta": 3.0}, "scaled.beta"),
+    ({"kappa": 1.0}, "scaled.lambda"),
+])
+def test_bad_scaled_fields(scaled, field):
+    with pytest.raises(CaseError, match=field.replace(".", r"\.")):
+        case.from_dict({"scaled": scaled})
+
+
+def test_scaled_and_physical_together_rejected():
+    data = _physical()
+    data["scaled"] = {"lambda": 1.0}
+    with pytest.raises(CaseError, match="either"):
+        case.from_dict(data)
+
+
+def test_scaled_case_has_no_seconds():
+    with pytest.raises(CaseError, match="timestep_star"):
+        case.from_dict({"scaled": {"lambda": 1.0}, "mujoco": {"timestep": 1e-6}})
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    (tmp_path / "bad.toml").write_text("[pipette\nlength = 1")
+    with pytest.raises(CaseError, match="not valid TOML"):
+        case.load(tmp_path / "bad.toml")
+    with pytest.raises(CaseError, match="no such case"):
+        case.load(tmp_path / "absent.toml")
+
+
+def test_cli_errors_are_one_line_and_nonzero(tmp_path, capsys):
+    (tmp_path / "c.toml").write_text(_toml(_physical(pipette={"inner_diameter": 11e-6})))
+    assert cli.main(["groups", str(tmp_path / "c.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "pipette.inner_diameter" in err
+
+
+def test_cli_groups_json():
+    out = subprocess.run([sys.executable, "-m", "icsi_pipette.cli", "groups", "fig6_empty"],
+                         capture_output=True, text=True, check=True).stdout
+    g = json.loads(out)
+    assert set(g) >= {"lambda", "zeta", "kappa", "eta", "phi"}
+    assert g["phi"] == pytest.approx(32.6, rel=5e-4)
+    data = _physical(membrane={"contact": "spring", "stiffness": 0.45, "viscosity": 1.0})
+    c = case.from_dict(data)
+    assert c.groups.psi == pytest.approx(0.45 / 6000.0)  # psi = k_L/(mu_L f0)
+    assert math.isfinite(c.groups.as_dict()["psi"])
