@@ -79,6 +79,69 @@ def cmd_trace(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    # One BLAS thread, as in the process and Dask workers (set before numpy loads): the thread
+    # count changes the last digits of some solvers, and rows must not depend on the executor.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from icsi_pipette.sim import sweep
+
+    sw = sweep.load(args.sweep)
+    res = sweep.run(sw, out_dir=args.out or f"out/{sw.name}", workers=args.workers, scheduler=args.scheduler,
+                    retry_failed=args.retry_failed, progress=not args.quiet)
+    print(json.dumps(res.summary(), indent=2))
+    return 0
+
+
+def cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from icsi_pipette.models import pipette
+
+    c = _case(args.case)
+    pipette.export_mjcf(c, args.out, segments=args.segments)
+    print(json.dumps({"case": c.name, "out": args.out, "units": "L, 1/f0, rhoA L (models/units.py)"}, indent=2))
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from icsi_pipette.sim import compare
+
+    c = _case(args.case)
+    print(json.dumps(compare.compare_case(c, station=args.station, segments=args.segments, out=args.out),
+                     indent=2, default=float))
+    return 0
+
+
+def _positive_float(text: str) -> float:
+    x = float(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"{text}: must be > 0")
+    return x
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    # renders.video selects the GL back-end before anything imports mujoco
+    from icsi_pipette.renders import video
+
+    cases = args.side_by_side or [args.case]
+    if args.side_by_side and args.case:
+        raise PipetteError("render: give CASE or --side-by-side A B, not both")
+    if not cases[0]:
+        raise PipetteError("render: give a CASE (or --side-by-side A B)")
+    settings = video.Settings(camera=args.camera, width=args.width, height=args.height, fps=args.fps,
+                              magnify=args.magnify, slowdown=args.slowdown, backend=args.backend)
+    print(json.dumps(video.render(cases, args.out, settings), indent=2, default=float))
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from icsi_pipette.compare import figures
+
+    print(json.dumps(figures.write_all(args.out, mujoco=not args.no_mujoco, only=args.only), indent=2, default=str))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -102,6 +165,47 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
     s.add_argument("--out", required=True, help="CSV file to write")
     s.set_defaults(func=cmd_trace)
+
+    s = sub.add_parser("sweep", help="run a parameter sweep: one CSV row per point, and a plot")
+    s.add_argument("sweep", help="sweep file or bundled sweep name (fig7a, fig7b, fig7c, fig8)")
+    s.add_argument("--out", help="output folder (default out/<sweep name>); holds the CSV, PNG and resume journal")
+    par = s.add_mutually_exclusive_group()
+    par.add_argument("--workers", type=_positive_int, default=1, help="processes on this machine (default 1: serial)")
+    par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
+    s.add_argument("--retry-failed", action="store_true", help="recompute points whose journal row failed")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)
+
+    s = sub.add_parser("export-mjcf", help="write the case's MuJoCo model as a self-contained MJCF file")
+    s.add_argument("case")
+    s.add_argument("--out", required=True, help="XML file to write (opens in MuJoCo's viewer)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
+    s.set_defaults(func=cmd_export_mjcf)
+
+    s = sub.add_parser("compare", help="analytic vs MuJoCo on one case: JSON metrics and an overlay plot")
+    s.add_argument("case")
+    s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
+    s.add_argument("--out", help="overlay PNG to write")
+    s.set_defaults(func=cmd_compare)
+    s = sub.add_parser("render", help="off-screen animation (MP4 or GIF) of the simulated pipette")
+    s.add_argument("case", nargs="?", help="case file or bundled case name")
+    s.add_argument("--side-by-side", nargs=2, metavar=("A", "B"), help="two cases side by side (e.g. fig5_empty fig5_mercury)")
+    s.add_argument("--out", required=True, help="FILE.mp4 or FILE.gif")
+    s.add_argument("--backend", default="egl", help="egl (default) or osmesa: chosen before mujoco is imported")
+    s.add_argument("--camera", default="microscope", help="a camera of models/scene.xml: microscope, tip, oblique")
+    s.add_argument("--width", type=_positive_int, default=960)
+    s.add_argument("--height", type=_positive_int, default=540)
+    s.add_argument("--fps", type=_positive_float, default=30.0)
+    s.add_argument("--magnify", type=_positive_float, default=10.0, help="lateral display magnification (physics untouched)")
+    s.add_argument("--slowdown", type=_positive_float, help="video seconds per physical second (default f0: one period per second)")
+    s.set_defaults(func=cmd_render)
+
+    s = sub.add_parser("figures", help="write PNGs reproducing the paper's Figs. 3-8 and the reproduction numbers")
+    s.add_argument("--out", default="figures", help="output folder (default ./figures)")
+    s.add_argument("--no-mujoco", action="store_true", help="analytic curves only (no MuJoCo overlays; faster)")
+    s.add_argument("--only", nargs="+", metavar="FIG", help="a subset, e.g. fig4 fig6")
+    s.set_defaults(func=cmd_figures)
     return p
 
 

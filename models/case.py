@@ -99,7 +99,7 @@ class BaseMotion:
         if self.kind == "decaying_sine":
             dg = np.exp(-self.eta * t) * (2 * np.pi * np.cos(2 * np.pi * t) - self.eta * np.sin(2 * np.pi * t))
         elif self.kind == "tanh_step":
-            dg = self.step_rate / np.cosh(self.step_rate * t) ** 2
+            dg = self.step_rate * (1 - np.tanh(self.step_rate * t) ** 2)  # no cosh overflow
         else:
             dg = self._interpolant_derivative()(t)
         ds = np.zeros_like(t) if self.onset == "impulsive" else 2 * t / self.onset_time**2 * np.exp(-((t / self.onset_time) ** 2))
@@ -470,6 +470,8 @@ def indentation_force(t: _Table) -> float:
 
     S0 = 4 pi R^2 (undeformed oocyte), S1 = 2 pi R h (spherical cap), S2 = pi r d (cone).
     projection = "sin" uses sin(theta) instead (the reading that gives 10.7 uN at 65 %).
+    compression = "slack" gives T = 0 where S2 < S1 (else an error): shallow indentations
+    interpolated linearly in depth (the Fig. 8 sweep) have a cone smaller than the cap.
     """
     radius = t.number("oocyte_radius", required=True, lo=0.0, lo_open=True)
     k_d = t.number("dilation_modulus", required=True, lo=0.0)
@@ -478,8 +480,11 @@ def indentation_force(t: _Table) -> float:
     h = t.number("cap_height", required=True, lo=0.0)
     theta = math.radians(t.number("angle_deg", required=True, lo=0.0, hi=90.0))
     proj = t.choice("projection", ("cos", "sin"), "cos")
+    compression = t.choice("compression", ("error", "slack"), "error")
     t.done()
     sigma = k_d * (math.pi * r * d - 2 * math.pi * radius * h) / (4 * math.pi * radius**2)
+    if sigma < 0 and compression == "slack":  # a membrane carries no compression: it goes slack, T = 0
+        return 0.0
     if sigma < 0:
         raise CaseError(f"{t.where}: {t.name}: the cone area pi r d is smaller than the cap 2 pi R h (membrane in compression)")
     return 2 * math.pi * r * sigma * (math.cos(theta) if proj == "cos" else math.sin(theta))

@@ -1,0 +1,684 @@
+"""The paper's analytic (eigenfunction) solution, done right: docs/ANALYTIC.md derives every step.
+
+    lam w'''' + zeta w'' + w_tt + kappa w_t = 0,   0 < x < 1,
+    w(0,t) = b(t), w'(0,t) = 0, w''(1,t) = 0, and free: w'''(1) = 0 | spring: w'''(1) = phi w(1)
+    | pinned: w(1) = 0;   w(x, 0) = w_t(x, 0) = 0.
+
+Solution (mode-acceleration form of the Duhamel integral, eq. 29-30 with the adjoint projection):
+
+    w(x,t) = b(t) f(x) - sum_n gamma_n X_n(x) R_n(t),   R_n = b - omega_n^2 (h_n * b),
+    h_n(t) = exp(-kappa t/2) sinh(beta_n t)/beta_n,  beta_n^2 = kappa^2/4 - omega_n^2,
+    gamma_n = int f Y_n / int X_n Y_n   (Y_n: adjoint modes; the paper uses X_n: projection="paper").
+
+f is the static shape (eq. 18-20), X_n the modes in the stable basis {cos ax, sin ax,
+(e^{-bx} + e^{-b(1-x)})/2, (e^{-b(1-x)} - e^{-bx})/2 (/b for b < 1)} with omega^2 = lam a^2 b^2,
+b^2 = a^2 - zeta/lam. R_n is evaluated in closed form for the impulsive decaying sine and by an
+exact first-order-hold recurrence (refined until converged) for every other base history.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from scipy import signal
+
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.models.case import BaseMotion, Case, Groups
+from icsi_pipette.trace import Mode, Trace
+
+MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
+MAX_MODES = 400  # ceiling of the automatic choice
+TRUNCATION_TOL = 1e-4  # default target: truncation error of the trace / its peak
+CONVOLUTION_TOL = 1e-5  # convolution path: estimated interpolation error / peak
+PROJECTIONS = ("adjoint", "paper")
+_TWO_PI = 2.0 * math.pi
+
+
+# ------------------------------------------------------------------------------ stable basis
+def _basis(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+    """k-th x-derivative of the four basis functions: (M, P, 4) for a, b (M,) and x (P,).
+
+    cos(ax), sin(ax), c3 = (e^{-bx} + e^{-b(1-x)})/2, c4 = g (e^{-b(1-x)} - e^{-bx})/(2b) with
+    g = max(b, 1): bounded by 1 for every b >= 0 (no cosh/sinh growth, no 0/0 at b = 0).
+    """
+    a = np.asarray(a, float)[:, None]
+    b = np.asarray(b, float)[:, None]
+    x = np.asarray(x, float)[None, :]
+    ph = k * math.pi / 2
+    c1 = a**k * np.cos(a * x + ph)
+    c2 = a**k * np.sin(a * x + ph)
+    e1, e2 = np.exp(-b * x), np.exp(-b * (1.0 - x))
+    c3 = ((-b) ** k * e1 + b**k * e2) / 2
+    g = np.maximum(b, 1.0)
+    if k == 0:
+        z = b * (x - 0.5)
+        small = e2 * 0 + (b < 1e-4)
+        series = np.exp(-b / 2) * (x - 0.5) * (1 + z * z / 6)
+        direct = (e2 - e1) / (2 * np.where(b < 1e-4, 1.0, b))
+        c4 = g * np.where(small > 0, series, direct)
+    else:
+        c4 = g * b ** (k - 1) * (e2 - (-1) ** k * e1) / 2
+    return np.stack(np.broadcast_arrays(c1, c2, c3, c4), axis=-1)
+
+
+def _b_of_a(a: np.ndarray, alpha2: float) -> np.ndarray:
+    return np.sqrt(np.maximum(np.asarray(a, float) ** 2 - alpha2, 0.0))
+
+
+def _bc_matrix(a: np.ndarray, alpha2: float, phi: float, tip: str, *, adjoint: bool = False) -> np.ndarray:
+    """Boundary-condition matrices (G, 4, 4) at spatial wavenumbers a (G,), rows scaled to O(1).
+
+    Direct: X(0), X'(0), X''(1), tip row (free X'''(1); spring X'''(1) - phi X(1); pinned X(1)).
+    Adjoint (spring/free): Y(0), Y'(0), Y''(1) + alpha^2 Y(1), Y'''(1) + alpha^2 Y'(1) - phi Y(1);
+    pinned: self-adjoint (same rows as the direct problem).
+    """
+    a = np.atleast_1d(np.asarray(a, float))
+    b = _b_of_a(a, alpha2)
+    s = np.maximum(a, 1.0)[:, None]
+    zero, one = np.zeros(1), np.ones(1)
+    d0 = [_basis(a, b, zero, k)[:, 0, :] for k in (0, 1)]
+    d1 = [_basis(a, b, one, k)[:, 0, :] for k in range(4)]
+    rows = [d0[0], d0[1] / s]
+    if tip == "pinned":
+        rows += [d1[2] / s**2, d1[0]]
+    elif not adjoint:
+        rows += [d1[2] / s**2, (d1[3] - phi * d1[0]) / (s**3 + phi)]
+    else:
+        rows += [(d1[2] + alpha2 * d1[0]) / (s**2 + alpha2),
+                 (d1[3] + alpha2 * d1[1] - phi * d1[0]) / (s**3 + alpha2 * s + phi)]
+    return np.stack(rows, axis=1)
+
+
+def _det(a: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
+    return np.linalg.det(_bc_matrix(a, alpha2, phi, tip))
+
+
+# ------------------------------------------------------------------------------ eigenvalues
+def _expected_index(a: float, tip: str) -> int:
+    """Mode number of a root at large a: cos a ~ 0 (clamped-free/spring), tan a ~ 1 (pinned)."""
+    return int(round(a / math.pi + (0.5 if tip != "pinned" else -0.25)))
+
+
+def _bisect(lo: np.ndarray, hi: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
+    """Vectorised bisection of the determinant on brackets [lo, hi] down to round-off."""
+    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
+    if lo.size == 0:
+        return lo
+    flo = np.sign(_det(lo, alpha2, phi, tip))
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        if np.all((mid == lo) | (mid == hi)):
+            break
+        fm = np.sign(_det(mid, alpha2, phi, tip))
+        left = fm == flo
+        lo, hi = np.where(left, mid, lo), np.where(left, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -> list[float]:
+    """All roots of the BC determinant in (lo, hi]: sign changes on a grid of step h, plus local
+    minima of |D| that dip through zero (two roots closer than h, e.g. near coalescence), which a
+    64-fold denser local sampling resolves."""
+    grid = np.arange(lo, hi + h, h)
+    d = _det(grid, alpha2, phi, tip)
+    a_lo, a_hi = [grid[:-1][d[:-1] * d[1:] < 0]], [grid[1:][d[:-1] * d[1:] < 0]]
+    exact = list(grid[d == 0.0])
+    ad = np.abs(d)
+    same = (np.sign(d[:-2]) == np.sign(d[1:-1])) & (np.sign(d[1:-1]) == np.sign(d[2:]))
+    for i in np.flatnonzero((ad[1:-1] < ad[:-2]) & (ad[1:-1] < ad[2:]) & same) + 1:
+        sub = np.linspace(grid[i - 1], grid[i + 1], 129)
+        ds = _det(sub, alpha2, phi, tip)
+        ch = ds[:-1] * ds[1:] < 0
+        a_lo.append(sub[:-1][ch])
+        a_hi.append(sub[1:][ch])
+    roots = _bisect(np.concatenate(a_lo), np.concatenate(a_hi), alpha2, phi, tip)
+    return sorted(list(roots) + exact)
+
+
+def _scan_top(alpha2: float, phi: float, tip: str, count: int) -> float:
+    # far enough that the asymptotic mode index holds (spring: a^3 >> phi; load: a >> alpha^2)
+    return max((count + 3) * math.pi, 20.0 * phi ** (1 / 3), 10.0 * alpha2, 12.0)
+
+
+def _stable_roots(alpha2: float, phi: float, tip: str, count: int) -> np.ndarray | None:
+    """The first `count` real roots a_n > alpha, or None if some are missing (flutter/divergence)."""
+    # a = 0 is a spurious root of the determinant (the sin column vanishes); every real root lies
+    # above a = 1.875 at zeta = 0 and above alpha otherwise, so the scan starts at max(alpha, 0.5)
+    lo = max(math.sqrt(alpha2) * (1 + 1e-12) + 1e-12, 0.5)
+    hi = _scan_top(alpha2, phi, tip, count)
+    coarse = _scan(alpha2, phi, tip, lo, hi, math.pi / 16)
+    fine = _scan(alpha2, phi, tip, lo, hi, math.pi / 64)
+    for roots in (fine, coarse):
+        if roots and len(roots) == _expected_index(roots[-1], tip) and len(roots) >= count:
+            if len(roots) != len(fine) or not np.allclose(roots, fine[: len(roots)], rtol=1e-10):
+                continue  # coarse and fine disagree: trust neither unless the fine one passed
+            return np.array(roots[:count])
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def _critical_alpha2(phi: float, tip: str) -> float:
+    """Smallest zeta/lam at which real modes are lost (flutter for follower loads, buckling pinned)."""
+    lo, hi = 0.0, 1.0
+    while _stable_roots(hi, phi, tip, 3) is not None:
+        lo, hi = hi, 2 * hi
+        if hi > 1e4:
+            return math.inf
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable_roots(mid, phi, tip, 3) is not None else (lo, mid)
+        if hi - lo < 1e-6 * hi:
+            break
+    return lo
+
+
+def critical_load(groups: Groups) -> float:
+    """The zeta at which the tip loses stability for these lam, phi, tip (flutter / buckling)."""
+    return groups.lam * _critical_alpha2(float(groups.phi), groups.tip)
+
+
+@functools.lru_cache(maxsize=64)
+def _roots(alpha2: float, phi: float, tip: str, count: int, zeta: float, lam: float) -> np.ndarray:
+    roots = _stable_roots(alpha2, phi, tip, count)
+    if roots is None:
+        y = lam * _critical_alpha2(phi, tip)
+        kind = "buckling" if tip == "pinned" else "flutter"
+        raise PipetteError(f"zeta = {zeta:g} exceeds the {kind} load ~{y:.4g} for this case "
+                           f"(lam = {lam:g}, phi = {phi:g}, tip = {tip}; accepted: zeta < {y:.4g})")
+    return roots
+
+
+# ------------------------------------------------------------------------------ static shape
+def _static_basis(alpha: float, x: np.ndarray, k: int) -> np.ndarray:
+    """k-th derivative of {(1 - cos ax)/a^2, (ax - sin ax)/a^3, x, 1}: (P, 4). Spans the
+    paper's {cos, sin, x, 1} for a > 0 and tends to {x^2/2, x^3/6, x, 1} at a = 0."""
+    x = np.asarray(x, float)
+    ax = alpha * x
+    sinc = x * np.sinc(ax / math.pi)  # sin(ax)/a
+    omc = 0.5 * x * x * np.sinc(ax / (2 * math.pi)) ** 2  # (1 - cos ax)/a^2
+    if alpha * np.max(np.abs(x), initial=0.0) < 0.1:
+        y = ax * ax
+        amsin = x**3 / 6 * (1 - y / 20 * (1 - y / 42 * (1 - y / 72)))
+    else:
+        amsin = (ax - np.sin(ax)) / alpha**3
+    cos, one, zero = np.cos(ax), np.ones_like(x), np.zeros_like(x)
+    cols = {
+        0: (omc, amsin, x, one),
+        1: (sinc, omc, one, zero),
+        2: (cos, sinc, zero, zero),
+        3: (-alpha**2 * sinc, cos, zero, zero),
+    }[k]
+    return np.stack(cols, axis=-1)
+
+
+@functools.lru_cache(maxsize=256)
+def _static_coefficients(groups: Groups) -> np.ndarray:
+    alpha = math.sqrt(groups.zeta / groups.lam)
+    zero, one = np.zeros(1), np.ones(1)
+    rows = [_static_basis(alpha, zero, 0)[0], _static_basis(alpha, zero, 1)[0], _static_basis(alpha, one, 2)[0]]
+    if groups.tip == "free":
+        rows.append(_static_basis(alpha, one, 3)[0])
+    elif groups.tip == "spring":
+        rows.append(_static_basis(alpha, one, 3)[0] - groups.phi * _static_basis(alpha, one, 0)[0])
+    else:
+        rows.append(_static_basis(alpha, one, 0)[0])
+    return np.linalg.solve(np.array(rows), np.array([1.0, 0.0, 0.0, 0.0]))
+
+
+def steady_shape(groups: Groups, x: np.ndarray, *, derivative: int = 0) -> np.ndarray:
+    """f(x) (P,): the static deflection for a unit base offset, lam f'''' + zeta f'' = 0,
+    f(0) = 1, f'(0) = 0, f''(1) = 0 and the tip condition (eq. 18-20)."""
+    alpha = math.sqrt(groups.zeta / groups.lam)
+    return _static_basis(alpha, np.atleast_1d(x), derivative) @ _static_coefficients(groups)
+
+
+# ------------------------------------------------------------------------------ eigen-solution
+@dataclasses.dataclass(frozen=True, eq=False)
+class EigenSolution:
+    """Modes and adjoint modes of one Groups. Arrays are (M,) per mode unless noted.
+
+    a, b: spatial wavenumbers; omega: natural frequencies (rad per unit t*); cx, cy: (M, 4)
+    basis coefficients of X_n (int X^2 = 1) and Y_n (int Y^2 = 1, int X_n Y_n > 0);
+    norm_xy = int X_n Y_n; gamma (adjoint projection of f), gamma_paper (int f X_n / int X_n^2);
+    biorthogonality: max |int X_m Y_n| (m != n) over unit-norm modes.
+    """
+
+    groups: Groups
+    a: np.ndarray
+    b: np.ndarray
+    omega: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    norm_xy: np.ndarray
+    gamma: np.ndarray
+    gamma_paper: np.ndarray
+    biorthogonality: float
+
+    def shapes(self, x: np.ndarray, *, derivative: int = 0, adjoint: bool = False) -> np.ndarray:
+        """X_n(x) (or Y_n): (M, P)."""
+        c = self.cy if adjoint else self.cx
+        return np.einsum("mpj,mj->mp", _basis(self.a, self.b, np.atleast_1d(x), derivative), c)
+
+    def coefficients(self, projection: str) -> np.ndarray:
+        if projection not in PROJECTIONS:
+            raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
+        return self.gamma if projection == "adjoint" else self.gamma_paper
+
+
+def _null_vectors(a: np.ndarray, alpha2: float, phi: float, tip: str, adjoint: bool) -> np.ndarray:
+    _, _, vh = np.linalg.svd(_bc_matrix(a, alpha2, phi, tip, adjoint=adjoint))
+    return vh[:, -1, :]
+
+
+@functools.lru_cache(maxsize=16)
+def _gauss(a_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Composite 24-point Gauss-Legendre on [0, 1] with panels of width w <= 16 / (2 a_max): the
+    products X_m Y_n (frequency <= 2 a_max) are integrated to ~1e-16 (error ~ (a w / 2)^48 / 48!)."""
+    panels = max(1, math.ceil(2 * a_max / 16))
+    x, w = np.polynomial.legendre.leggauss(24)
+    edges = np.linspace(0.0, 1.0, panels + 1)
+    half = np.diff(edges) / 2
+    xs = (edges[:-1, None] + half[:, None] * (x[None, :] + 1)).ravel()
+    ws = (half[:, None] * w[None, :]).ravel()
+    return xs, ws
+
+
+def _check_groups(groups: Groups) -> None:
+    if not (groups.lam > 0 and math.isfinite(groups.lam)):
+        raise PipetteError(f"lam = {groups.lam}: accepted: > 0")
+    if groups.zeta < 0 or groups.kappa < 0 or groups.phi < 0:
+        raise PipetteError("zeta, kappa, phi: accepted: >= 0")
+    if groups.tip not in ("free", "spring", "pinned"):
+        raise PipetteError(f"tip = {groups.tip!r}: accepted: free, spring, pinned")
+
+
+@functools.lru_cache(maxsize=64)
+def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
+    """The first `count` modes, adjoint modes and projections of f (cached per frozen Groups)."""
+    _check_groups(groups)
+    if not 1 <= count <= 2000:
+        raise PipetteError(f"count = {count}: accepted: 1 to 2000")
+    alpha2 = groups.zeta / groups.lam
+    phi = float(groups.phi) if groups.tip == "spring" else 0.0
+    a = _roots(alpha2, phi, groups.tip, count, groups.zeta, groups.lam)
+    b = _b_of_a(a, alpha2)
+    omega = math.sqrt(groups.lam) * a * b
+    cx = _null_vectors(a, alpha2, phi, groups.tip, False)
+    cy = cx.copy() if (groups.tip == "pinned" or alpha2 == 0.0) else _null_vectors(a, alpha2, phi, groups.tip, True)
+    xq, wq = _gauss(float(a[-1]))
+    X = np.einsum("mpj,mj->mp", _basis(a, b, xq, 0), cx)
+    Y = np.einsum("mpj,mj->mp", _basis(a, b, xq, 0), cy)
+    nx, ny = np.sqrt((X**2) @ wq), np.sqrt((Y**2) @ wq)
+    one = np.ones(1)
+    tipval = np.einsum("mj,mj->m", _basis(a, b, one, 0)[:, 0, :], cx) / nx
+    slope = np.einsum("mj,mj->m", _basis(a, b, one, 1)[:, 0, :], cx) / nx
+    sx = np.where(np.abs(tipval) > 1e-6, np.sign(tipval), np.sign(slope))
+    cx, X = cx * (sx / nx)[:, None], X * (sx / nx)[:, None]
+    cy, Y = cy / ny[:, None], Y / ny[:, None]
+    G = (X * wq) @ Y.T
+    sy = np.sign(np.diag(G))
+    cy, Y, G = cy * sy[:, None], Y * sy[:, None], G * sy[None, :]
+    off = G - np.diag(np.diag(G))
+    f = steady_shape(groups, xq)
+    norm_xy = np.diag(G).copy()
+    gamma = (Y @ (wq * f)) / norm_xy
+    gamma_paper = X @ (wq * f)
+    return EigenSolution(groups=groups, a=a, b=b, omega=omega, cx=cx, cy=cy, norm_xy=norm_xy, gamma=gamma,
+                         gamma_paper=gamma_paper, biorthogonality=float(np.max(np.abs(off), initial=0.0)))
+
+
+def modes(case: Case, *, count: int = 10) -> list[Mode]:
+    """The first `count` natural modes: omega_n (rad per unit t*), damping ratio kappa/(2 omega_n)."""
+    g = case.groups
+    e = eigen(g, max(count, 1))
+    return [Mode(n=i + 1, omega=float(w), damping_ratio=float(g.kappa / (2 * w))) for i, w in enumerate(e.omega[:count])]
+
+
+# ------------------------------------------------------------------------------ time factors
+def _transients(omega: np.ndarray, kappa: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """C_n(t) = e^{-kt/2} cosh(beta t), H_n(t) = e^{-kt/2} sinh(beta t)/beta: (M, S), real and
+    continuous through critical damping (both are entire functions of beta^2)."""
+    beta2 = kappa**2 / 4 - omega**2
+    t = t[None, :]
+    C = np.empty((omega.size, t.size))
+    H = np.empty_like(C)
+    under = beta2 < 0
+    if under.any():
+        wd = np.sqrt(-beta2[under])[:, None]
+        env = np.exp(-kappa * t / 2)
+        C[under] = env * np.cos(wd * t)
+        H[under] = env * t * np.sinc(wd * t / math.pi)
+    if (~under).any():
+        beta = np.sqrt(beta2[~under])[:, None]
+        ep, em = np.exp((beta - kappa / 2) * t), np.exp((-beta - kappa / 2) * t)
+        C[~under] = (ep + em) / 2
+        z = 2 * beta * t
+        ratio = np.where(z < 1e-8, 1 - z / 2, -np.expm1(-z) / np.where(z < 1e-8, 1.0, z))
+        H[~under] = t * ep * ratio
+    return C, H
+
+
+def _closed_form_sine(omega: np.ndarray, kappa: float, eta: float, t: np.ndarray) -> np.ndarray:
+    """R_n(t) = b - omega_n^2 (h_n * b) for b = Im e^{st}, s = -eta + 2 pi i (impulsive onset): (M, S).
+
+    omega^2 h * e^{st} = omega^2 P [e^{st} - C - (s + kappa/2) H], P = 1/(s^2 + kappa s + omega^2);
+    near resonance (s a root) the divided-difference form is used instead.
+    """
+    s = complex(-eta, _TWO_PI)
+    env = np.exp(-eta * t)
+    bs, bc = env * np.sin(_TWO_PI * t), env * np.cos(_TWO_PI * t)
+    C, H = _transients(omega, kappa, t)
+    den = s * s + kappa * s + omega**2
+    P = 1.0 / den
+    w2 = omega**2
+    R = bs[None, :] - w2[:, None] * (P.real[:, None] * bs + P.imag[:, None] * bc
+                                     - P.imag[:, None] * C - (P * (s + kappa / 2)).imag[:, None] * H)
+    near = np.abs(den) < 1e-6 * (abs(s) ** 2 + w2)
+    for i in np.flatnonzero(near):  # s = r+- : E(r) = (e^{rt} - e^{st})/(r - s), divided difference
+        beta = np.sqrt(complex(kappa**2 / 4 - w2[i]))
+        rp, rm = -kappa / 2 + beta, -kappa / 2 - beta
+
+        def E(r: complex) -> np.ndarray:
+            z = (r - s) * t
+            phi1 = np.where(np.abs(z) < 1e-8, 1 + z / 2, np.expm1(z) / np.where(np.abs(z) < 1e-8, 1.0, z))
+            return t * np.exp(s * t) * phi1
+
+        conv = (E(rp) - E(rm)) / (rp - rm)
+        R[i] = bs - w2[i] * conv.imag
+    return R
+
+
+def _hermite_steps(omega: np.ndarray, kappa: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One exact step of z = omega^2 h * u for u piecewise cubic Hermite on a grid of step dt, per
+    mode: x_{k+1} = phi x_k + G @ (u_k, d_k, u_{k+1}, d_{k+1}), d = dt u', state x = (z, z'/omega).
+    The interpolant is C^1: it kicks the modes only at O(dt^2 u'''), where a piecewise-linear one
+    kicks every mode by ~dt u''/omega at every node. Returns phi (M, 2, 2) and G (M, 2, 4).
+
+    z' = omega v, v' = omega u - kappa v - omega z, i.e. x' = A x + B u (unit static gain).
+    phi = e^{A dt} = C I + H (A + kappa/2 I) (C, H as in _transients: smooth through critical).
+    Monomial responses m_j = int_0^1 e^{N(1-s)} B dt s^j ds, N = A dt: I_0 = N^-1 (phi - I),
+    I_j = N^-1 (j I_{j-1} - I), stable for |N| >= 2; smaller steps use a 6x6 matrix exponential.
+    """
+    M = omega.size
+    C, H = _transients(omega, kappa, np.array([dt]))
+    A = np.zeros((M, 2, 2))
+    A[:, 0, 1], A[:, 1, 0], A[:, 1, 1] = omega, -omega, -kappa
+    eye = np.eye(2)
+    phi = C[:, 0, None, None] * eye + H[:, 0, None, None] * (A + kappa / 2 * eye)
+    Bdt = np.zeros((M, 2))
+    Bdt[:, 1] = omega * dt
+    Ninv = np.zeros((M, 2, 2))  # (A dt)^-1 = [[-kappa, -omega], [omega, 0]] / (omega^2 dt)
+    Ninv[:, 0, 0], Ninv[:, 0, 1], Ninv[:, 1, 0] = -kappa, -omega, omega
+    Ninv /= (omega**2 * dt)[:, None, None]
+    I = Ninv @ (phi - eye)
+    ms = [I @ Bdt[:, :, None]]
+    for j in (1, 2, 3):
+        I = Ninv @ (j * I - eye)
+        ms.append(I @ Bdt[:, :, None])
+    m0, m1, m2, m3 = (m[:, :, 0] for m in ms)
+    for i in np.flatnonzero(omega * dt < 2.0):
+        E6 = np.zeros((6, 6))
+        E6[:2, :2] = A[i] * dt
+        E6[1, 2] = omega[i] * dt
+        E6[2, 3] = E6[3, 4] = E6[4, 5] = 1.0
+        E = sla.expm(E6)
+        phi[i] = E[:2, :2]
+        m0[i], m1[i], m2[i], m3[i] = (math.factorial(j) * E[:2, 2 + j] for j in range(4))
+    # Hermite basis on [0, 1]: H00 = 1 - 3s^2 + 2s^3, H10 = s - 2s^2 + s^3, H01 = 3s^2 - 2s^3, H11 = s^3 - s^2
+    G = np.stack([m0 - 3 * m2 + 2 * m3, m1 - 2 * m2 + m3, 3 * m2 - 2 * m3, m3 - m2], axis=2)
+    return phi, G
+
+
+def _convolution(omega: np.ndarray, kappa: float, base: BaseMotion, t: np.ndarray, m: int) -> np.ndarray:
+    """R_n on the output grid t (uniform from 0) with `m` internal Hermite steps per output step.
+    The state recursion from x_0 = 0 runs as two second-order IIR filters per mode (lfilter)."""
+    dt = (t[1] - t[0]) / m
+    tf = np.arange((t.size - 1) * m + 1) * dt
+    with np.errstate(over="ignore"):
+        u, d = base(tf), dt * base.velocity(tf)
+    zero = np.zeros(1)
+    # interval k's node data, padded so that the filters return x_0 .. x_K
+    inputs = np.stack([np.r_[u[:-1], zero], np.r_[d[:-1], zero], np.r_[u[1:], zero], np.r_[d[1:], zero]])
+    R = np.empty((omega.size, t.size))
+    bt = base(t)
+    phis, Gs = _hermite_steps(omega, kappa, dt)
+    for i, (phi, G) in enumerate(zip(phis, Gs)):
+        wk = G @ inputs  # x_{k+1} = phi x_k + wk[:, k]
+        den = np.array([1.0, -(phi[0, 0] + phi[1, 1]), phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]])
+        # z_k = c^T x_k, c = (1, 0): transfer c^T (zI - phi)^-1 = [z - phi11, phi01] / den(z)
+        z = signal.lfilter([0.0, 1.0, -phi[1, 1]], den, wk[0]) + signal.lfilter([0.0, 0.0, phi[0, 1]], den, wk[1])
+        R[i] = bt - z[::m]
+    return R
+
+
+def _base_rate(base: BaseMotion) -> float:
+    """Fastest time scale of the base (per unit t*), to set the internal step."""
+    rate = _TWO_PI
+    if base.kind == "tanh_step":
+        rate = max(rate, base.step_rate)
+    if base.onset == "smooth":
+        rate = max(rate, 1.0 / base.onset_time)
+    if base.kind == "sampled" and len(base.t_samples) > 1:
+        rate = max(rate, 1.0 / float(np.min(np.diff(base.t_samples))))
+    return max(rate, base.eta)
+
+
+def _is_closed_form(base: BaseMotion) -> bool:
+    return base.kind == "decaying_sine" and base.onset == "impulsive"
+
+
+@functools.lru_cache(maxsize=32)
+def _time_factors(omega_key: tuple[float, ...], kappa: float, base: BaseMotion, periods: float, samples: int,
+                  weights_key: tuple[float, ...], method: str) -> tuple[np.ndarray, dict[str, Any]]:
+    """R (M, S) on the case's grid and how it was computed. weights: gamma_n X_n(station) used to
+    measure convergence of the convolution path on the trace it feeds."""
+    omega = np.array(omega_key)
+    t = np.linspace(0.0, periods, samples)
+    if method == "closed_form":
+        return _closed_form_sine(omega, kappa, base.eta, t), {"time_method": "closed_form"}
+    wts = np.array(weights_key)
+    dt_out = t[1] - t[0]
+    m = max(1, math.ceil(dt_out * _base_rate(base) / 0.2))
+    prev = _convolution(omega, kappa, base, t, m)
+    peak = max(float(np.max(np.abs(base(t) - wts @ prev))), 1e-300)
+    for _ in range(10):
+        m *= 2
+        cur = _convolution(omega, kappa, base, t, m)
+        # O(dt^4): the finer result's error is ~ diff/15; the diff itself is reported (conservative)
+        err = float(np.max(np.abs(wts @ (cur - prev)))) / peak
+        prev = cur
+        if err < CONVOLUTION_TOL or (t.size - 1) * m > 4_000_000:
+            break
+    return prev, {"time_method": "convolution", "substeps": m, "convolution_error": err}
+
+
+# ------------------------------------------------------------------------------ truncation
+@functools.lru_cache(maxsize=64)
+def _base_bounds(base: BaseMotion, periods: float) -> tuple[float, float, float, float]:
+    """|b(0)|, |b'(0+)|, max|b'|, max|b''| on [0, periods] (fine sampling)."""
+    tf = np.linspace(0.0, periods, 20001)
+    return (abs(float(base(0.0))), abs(base.initial_velocity), float(np.max(np.abs(base.velocity(tf)))),
+            float(np.max(np.abs(base.acceleration(tf)))))
+
+
+def _mode_bounds(e: EigenSolution, coeff: np.ndarray, xs: np.ndarray, base: BaseMotion, periods: float,
+                 kappa: float) -> np.ndarray:
+    """Bound on max_t |gamma_n X_n(x) R_n(t)| for underdamped high modes: (M,).
+    R_n ~ b(0) T_n + b'(0+) sin(omega t)/omega + (b'' + kappa b')/omega^2 (two integrations by parts)."""
+    b0, v0, vmax, amax = _base_bounds(base, periods)
+    shape = np.abs(coeff * e.shapes(xs)[:, 0])
+    return shape * (b0 + v0 / e.omega + (amax + kappa * vmax) / e.omega**2)
+
+
+def _tail(bounds: np.ndarray, n: int) -> float:
+    """Truncation estimate after n modes: the computed bounds beyond n plus an n^-3 extrapolation
+    (the slowest decay, impulsive start) of the last one beyond the computed range."""
+    if n >= bounds.size:
+        last = bounds[-1]
+        return float(last * bounds.size / 2 * (bounds.size / max(n, 1)) ** 2)
+    return float(bounds[n:].sum() + bounds[-1] * bounds.size / 2)
+
+
+# ------------------------------------------------------------------------------ public API
+def _check_station(x: float) -> float:
+    x = float(x)
+    if not (0.0 <= x <= 1.0):
+        raise PipetteError(f"station = {x:g}: accepted: 0 <= station <= 1 (x* = x / L)")
+    return x
+
+
+def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_station: float,
+           time_method: str | None = None):
+    """w(x_p, t_s) (S, P) and meta. count None: at least MIN_MODES, raised until the truncation
+    estimate at ref_station is below TRUNCATION_TOL of the peak (at most MAX_MODES)."""
+    g, base = case.groups, case.base
+    t = case.time_grid()
+    if t.size < 2:
+        raise PipetteError("samples: accepted: >= 2")
+    method = time_method or ("closed_form" if _is_closed_form(base) else "convolution")
+    if method not in ("closed_form", "convolution") or (method == "closed_form" and not _is_closed_form(base)):
+        raise PipetteError(f"time_method = {time_method!r}: accepted: convolution, or closed_form for an "
+                           "impulsive decaying sine")
+    xs = np.array([ref_station])
+
+    def run(e: EigenSolution, n: int):
+        coeff = e.coefficients(projection)[:n]
+        weights = coeff * e.shapes(xs)[:n, 0]
+        R, info = _time_factors(tuple(e.omega[:n].tolist()), g.kappa, base, case.periods, case.samples,
+                                tuple(weights.tolist()), method)
+        X = e.shapes(x)[:n]  # (n, P)
+        w = base(t)[:, None] * steady_shape(g, x)[None, :] - R.T @ (coeff[:, None] * X)
+        return w, info
+
+    if count is not None:
+        if not 1 <= count <= 2000:
+            raise PipetteError(f"count = {count}: accepted: 1 to 2000")
+        e, n = eigen(g, count), count
+        bounds = _mode_bounds(e, e.coefficients(projection), xs, base, case.periods, g.kappa)
+    else:  # bounds from up to 2n modes (beyond: an n^-3 extrapolation), n raised until the tail fits
+        e, n = eigen(g, 2 * MIN_MODES), MIN_MODES
+        bounds = _mode_bounds(e, e.coefficients(projection), xs, base, case.periods, g.kappa)
+        w, _ = run(e, n)
+        peak_ref = _peak_at(case, ref_station, w, x)
+        for _ in range(6):
+            if _tail(bounds, n) <= TRUNCATION_TOL * peak_ref or n >= MAX_MODES:
+                break
+            n = next((k for k in range(n + 1, MAX_MODES + 1) if _tail(bounds, k) <= TRUNCATION_TOL * peak_ref),
+                     MAX_MODES)
+            e = eigen(g, min(2 * n, MAX_MODES))
+            bounds = _mode_bounds(e, e.coefficients(projection), xs, base, case.periods, g.kappa)
+    w, info = run(e, n)
+    peak_ref = _peak_at(case, ref_station, w, x)
+    tail = _tail(bounds, n)
+    meta = {"modes": n, "truncation_error": tail / peak_ref if peak_ref > 0 else 0.0,
+            "truncation_station": ref_station, "projection": projection, **info,
+            "omega_1": float(e.omega[0]), "biorthogonality": e.biorthogonality}
+    return w, meta
+
+
+def _peak_at(case: Case, station: float, w: np.ndarray, x: np.ndarray) -> float:
+    """Peak |w(station, t)| (from w if station is one of x, else the base peak as a scale)."""
+    hit = np.flatnonzero(np.isclose(x, station, rtol=0, atol=1e-15))
+    if hit.size:
+        return float(np.max(np.abs(w[:, hit[0]])))
+    return float(np.max(np.abs(case.base(case.time_grid()))))
+
+
+def trace(case: Case, *, station: float = 1.0, count: int | None = None, projection: str = "adjoint",
+          time_method: str | None = None) -> Trace:
+    """w*(station, t*) on case.time_grid(). meta: modes, truncation_error (estimate / peak), time_method
+    ("closed_form" | "convolution"), projection, convolution_error (convolution path).
+    time_method None picks closed_form for the impulsive decaying sine, else convolution."""
+    station = _check_station(station)
+    if projection not in PROJECTIONS:
+        raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
+    x = np.array([station])
+    ref = station if not (case.groups.tip == "pinned" and station == 1.0) else 0.5
+    w, meta = _solve(case, x, count, projection, ref, time_method)
+    t = case.time_grid()
+    return Trace(method="analytic", station=station, t_star=t, w_star=w[:, 0], base_star=case.base(t), meta=meta)
+
+
+def profiles(case: Case, x: np.ndarray, *, count: int | None = None, projection: str = "adjoint") -> np.ndarray:
+    """w*(x_p, t_s): (S, P) on case.time_grid() for stations x (P,) in [0, 1]."""
+    x = np.atleast_1d(np.asarray(x, float))
+    if x.size == 0 or np.any((x < 0) | (x > 1)) or not np.all(np.isfinite(x)):
+        raise PipetteError("x: accepted: stations in [0, 1]")
+    ref = 1.0 if case.groups.tip != "pinned" else 0.5
+    w, _ = _solve(case, x, count, projection, ref)
+    return w
+
+
+def step_response(groups: Groups, x: np.ndarray, t: np.ndarray, *, count: int = 200,
+                  projection: str = "adjoint") -> np.ndarray:
+    """u(x_p, t_s) (S, P): response to a unit base step at t = 0 (eq. 29 with the adjoint projection):
+    u = f(x) - sum_n gamma_n X_n(x) [C_n(t) + kappa/2 H_n(t)]."""
+    x = np.atleast_1d(np.asarray(x, float))
+    t = np.atleast_1d(np.asarray(t, float))
+    e = eigen(groups, count)
+    C, H = _transients(e.omega, groups.kappa, t)
+    T = C + groups.kappa / 2 * H
+    coeff = e.coefficients(projection)
+    return steady_shape(groups, x)[None, :] - T.T @ (coeff[:, None] * e.shapes(x))
+
+
+def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
+    """Per mode n (count,): omega, omega/omega_1, and the amplitude max_t |gamma_n X_n(1) R_n(t)| of
+    that mode's contribution to the tip trace (Figs. 3b-c, 4d-e; in units of a0)."""
+    g = case.groups
+    e = eigen(g, count)
+    coeff = e.coefficients(projection)
+    tipx = e.shapes(np.ones(1))[:, 0]
+    method = "closed_form" if _is_closed_form(case.base) else "convolution"
+    R, _ = _time_factors(tuple(e.omega.tolist()), g.kappa, case.base, case.periods, case.samples,
+                         tuple((coeff * tipx).tolist()), method)
+    amp = np.max(np.abs(coeff[:, None] * tipx[:, None] * R), axis=1)
+    return {"n": np.arange(1, count + 1), "omega": e.omega.copy(), "ratio": e.omega / e.omega[0], "amplitude": amp}
+
+
+def step_spectrum(groups: Groups, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
+    """Per mode: omega, omega/omega_1 and |gamma_n X_n(1)|, the amplitude of mode n in the unit step
+    response u(1, t) (in vacuum its oscillation amplitude; units of a0)."""
+    e = eigen(groups, count)
+    amp = np.abs(e.coefficients(projection) * e.shapes(np.ones(1))[:, 0])
+    return {"n": np.arange(1, count + 1), "omega": e.omega.copy(), "ratio": e.omega / e.omega[0], "amplitude": amp}
+
+
+def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
+    """Tip shear force history on case.time_grid().
+
+    spring: F_s = k_L a0 w*(1, t); pinned: the reaction EI a0/L^3 w*'''(1, t). Physical cases in N;
+    scaled cases in units of k_L a0 (spring) or EI a0/L^3 (pinned), named in "unit".
+    Returns {"t_star", "force", "unit", "meta"}.
+    """
+    g, p = case.groups, case.physical
+    t = case.time_grid()
+    if g.tip == "free":
+        raise PipetteError("shear_force: tip = free carries no shear (accepted: tip = spring or pinned)")
+    if g.tip == "spring":
+        tr = trace(case, station=1.0, count=count)
+        if p is not None:
+            return {"t_star": t, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
+        return {"t_star": t, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}
+    # pinned: w'''(1,t) = f'''(1) b - sum gamma_n X_n'''(1) R_n; converges only if b'(0+) = 0 (docs)
+    n = count or MAX_MODES
+    e = eigen(g, n)
+    d3 = e.shapes(np.ones(1), derivative=3)[:, 0]
+    method = "closed_form" if _is_closed_form(case.base) else "convolution"
+    R, info = _time_factors(tuple(e.omega.tolist()), g.kappa, case.base, case.periods, case.samples,
+                            tuple((e.gamma * d3).tolist()), method)
+    f3 = float(steady_shape(g, np.ones(1), derivative=3)[0])
+    terms = (e.gamma * d3)[:, None] * R
+    w3 = f3 * case.base(t) - terms.sum(axis=0)
+    half = f3 * case.base(t) - terms[: n // 2].sum(axis=0)
+    peak = max(float(np.max(np.abs(w3))), 1e-300)
+    meta = {"modes": n, "series_change_half_modes": float(np.max(np.abs(w3 - half)) / peak), **info}
+    if p is not None:
+        scale = p.bending_stiffness * p.amplitude / p.length**3
+        return {"t_star": t, "force": scale * w3, "unit": "N", "meta": meta}
+    return {"t_star": t, "force": w3, "unit": "EI a0/L^3", "meta": meta}

@@ -1,0 +1,342 @@
+"""The MuJoCo pipette: a heavy force-driven holder on a lateral slider carrying N hinged segments.
+
+Built with MjSpec (the chain is a loop of N nested bodies, so a template would be code anyway; the
+spec compiles directly, exports with `to_xml` and is what models/scene.py attaches). Units are
+models/units.py's: tip length 1, mass per length 1, time 1/f0.
+
+    worldbody
+      body holder            slide joint base_slide (+y, lateral), mass HOLDER_MASS, actuator drive
+        body seg_0           hinge_0 (+z) at the clamp, capsule seg_0_geom (visual only)
+          body seg_1         hinge_1 ...
+            ...  body seg_{N-1}, site tip at its distal end (local x = the tip tangent)
+      site membrane_ref      (spring tip) world point at the tip's rest position
+      body membrane_anchor   (pinned tip) axial slide membrane_axial, site membrane_site
+
+    actuators  drive (holder servo, ctrl = acceleration-units reference, see sim/drive.py),
+               membrane_spring (spring tip: site tip relative to membrane_ref along world y,
+               force -k_L y), axial_load (zeta > 0: -zeta along the tip's local x: a follower load)
+    equality   membrane_pin (pinned tip: connect tip <-> membrane_site; the anchor slides axially,
+               so only the lateral and out-of-plane positions are held)
+    sensors    tip_pos (framepos of tip), base_pos, base_vel
+
+The chain is straight along +x at qpos0; motion is in the x-y plane. Fluid damping c acts on the
+absolute velocity through MuJoCo's inertia-box viscous model (density 0): each body gets the force
+-3 pi mu d v_com and the torque -pi mu d^3 omega, d the mean side of its inertia box (checked in
+tests/test_mujoco_model.py). A segment of mass m and lateral inertia I needs c m and c I: with
+mu = 2 c / (3 pi) that is d = m / 2 and, for a uniform segment (I = m h^2 / 12), exact; the axial
+inertia (which plain bending never feels) is chosen to give that d. docs/MUJOCO.md derives it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from icsi_pipette.errors import CaseError
+from icsi_pipette.models import units as units_mod
+from icsi_pipette.models.case import Case, Groups
+
+SEGMENTS = {"default": 24, "high": 48}  # N per fidelity (docs/MUJOCO.md, convergence table)
+HOLDER_MASS = 1.0e4  # x the chain's mass: the chain's reaction barely disturbs the servo
+HOLDER_INERTIA = 1.0e-6  # tiny: the holder's inertia box (d ~ 2e-5) gets ~no fluid drag
+SERVO_OMEGA = 20.0  # rad per unit t*: critically damped holder servo on top of the feedforward
+STABILITY_MARGIN = 0.75  # automatic dt = margin * (stable limit of semi-implicit Euler)
+ANCHOR_MASS = 1.0e-2  # pinned tip: the axially sliding anchor of the connect constraint
+INTEGRATOR = mujoco.mjtIntegrator.mjINT_EULER
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainCalibration:
+    """Per-segment lumped parameters in model units (N segments, N joints).
+
+    length: (N,) segment lengths (sum 1); mass: (N,); com: (N,) COM distance from the proximal
+    hinge; inertia: (N,) lateral inertia about the COM; stiffness: (N,) hinge_i stiffness.
+    """
+
+    length: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    stiffness: np.ndarray
+    source: str = "plain"
+
+
+def plain_calibration(groups: Groups, segments: int) -> ChainCalibration:
+    """Uniform rigid segments; hinge stiffness EI/h, the clamp 2 EI/h (O(N^-2) frequencies)."""
+    n = segments
+    h = np.full(n, 1.0 / n)
+    k = np.full(n, groups.lam / h[0])
+    k[0] *= 2.0
+    return ChainCalibration(length=h, mass=h.copy(), com=h / 2, inertia=h**3 / 12, stiffness=k)
+
+
+def calibration(groups: Groups, segments: int, timestep: float) -> ChainCalibration:
+    """The chain's lumped parameters: the one place to switch calibrations.
+
+    models/calibration.py (spectrum calibration, its own module) when present, else the plain one.
+    """
+    try:
+        from icsi_pipette.models import calibration as spectral
+    except ImportError:
+        return plain_calibration(groups, segments)
+    return _adopt(spectral.calibrate(groups, segments, timestep))
+
+
+def _adopt(cal) -> ChainCalibration:
+    """models/calibration.py's ChainCalibration -> this module's (fields read by name)."""
+    def field(*names):
+        for n in names:
+            if getattr(cal, n, None) is not None:
+                return np.asarray(getattr(cal, n), dtype=float)
+        return None
+
+    length = field("length", "lengths", "segment_length")
+    mass = field("mass", "masses", "segment_mass")
+    com = field("com", "com_offset", "segment_com")
+    inertia = field("inertia", "inertias", "segment_inertia")
+    stiffness = field("stiffness", "joint_stiffness")
+    return ChainCalibration(length=length, mass=mass, com=length / 2 if com is None else com, inertia=inertia,
+                            stiffness=stiffness, source=str(getattr(cal, "source", getattr(cal, "method", "spectral"))))
+
+
+# ------------------------------------------------------------------------------ linear chain
+def chain_matrices(cal: ChainCalibration, groups: Groups, *, damping: float = 0.0
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Linearised chain about the straight state, holder fixed, hinge coordinates q (N,).
+
+    Returns (M, K, D), each (N, N): M q'' + D q' + K q = 0. K includes the tip spring and the
+    follower load (non-symmetric); D is the drag with coefficient `damping` per unit mass (the
+    in-engine drag is mass-proportional, see the module docstring).
+    """
+    n = len(cal.length)
+    h, m, c, inertia = cal.length, cal.mass, cal.com, cal.inertia
+    # y_com = A phi, phi = T q (absolute angles are cumulative hinge angles)
+    a = np.tril(np.broadcast_to(h, (n, n)), -1) + np.diag(c)
+    t = np.tril(np.ones((n, n)))
+    m_phi = a.T @ (m[:, None] * a) + np.diag(inertia)
+    k_phi = np.zeros((n, n))
+    k_spring = units_mod.constants(groups).tip_spring
+    if k_spring:
+        k_phi += k_spring * np.outer(h, h)  # y_tip = h . phi
+    if groups.zeta:
+        # virtual work of -zeta (cos phi_N, sin phi_N) at the tip: Q_k = zeta h_k (phi_k - phi_N)
+        k_phi -= groups.zeta * np.diag(h)
+        k_phi[:, -1] += groups.zeta * h
+    mass = t.T @ m_phi @ t
+    stiff = np.diag(cal.stiffness) + t.T @ k_phi @ t
+    return mass, stiff, damping * mass
+
+
+def highest_frequency(cal: ChainCalibration, groups: Groups) -> float:
+    """omega_max of the linearised chain (rad per unit t*)."""
+    mass, stiff, _ = chain_matrices(cal, groups)
+    lam = np.linalg.eigvals(np.linalg.solve(mass, stiff))
+    return float(np.sqrt(np.max(np.abs(lam))))
+
+
+def stable_limit(omega_max: float, damping: float) -> float:
+    """Largest dt of semi-implicit Euler with explicit mass-proportional damping `damping`:
+    the modal map z^2 - (2 - c dt - w^2 dt^2) z + (1 - c dt) is stable for w dt < sqrt(4 - 2 c dt)."""
+    # solve w^2 dt^2 + 2 c dt - 4 = 0 for dt
+    return float((-damping + math.sqrt(damping**2 + 4 * omega_max**2)) / omega_max**2)
+
+
+def segments_for(case: Case, segments: int | None = None) -> int:
+    n = segments if segments is not None else (case.mujoco.segments or SEGMENTS[case.mujoco.fidelity])
+    if n < 2:
+        raise CaseError(f"{case.source or case.name}: mujoco.segments: {n} is out of range (accepted: 2 to 2000)")
+    return int(n)
+
+
+def output_interval(case: Case) -> float:
+    return case.periods / (case.samples - 1)
+
+
+def timestep_for(case: Case, segments: int) -> float:
+    """dt (units of 1/f0): the case's timestep_star, else STABILITY_MARGIN x the stable limit of
+    the plain chain, shortened so that it divides the output interval (no interpolation)."""
+    g = case.groups
+    if case.mujoco.timestep_star is not None:
+        return float(case.mujoco.timestep_star)
+    limit = stable_limit(highest_frequency(plain_calibration(g, segments), g), g.kappa)
+    out = output_interval(case)
+    return out / math.ceil(out / (STABILITY_MARGIN * limit))
+
+
+def discrete_damping(kappa: float, dt: float) -> float:
+    """Drag coefficient whose explicit Euler velocity update (1 - c dt) equals exp(-kappa dt)."""
+    return float(-math.expm1(-kappa * dt) / dt)
+
+
+def axial_inertia_for(mass: float, inertia: float, diameter: float) -> float:
+    """Axial inertia making MuJoCo's inertia-box mean side equal `diameter` (lateral inertia given).
+
+    Sides: a_x = sqrt(l^2 - 6 I_ax / m), a_y = a_z = sqrt(6 I_ax / m) with l^2 = 12 I / m; the mean
+    (a_x + 2 a_y) / 3 = l (sqrt(1 - u^2) + 2 u) / 3 with u = a_y / l in [0, 2/sqrt(5)]: solved for u.
+    """
+    ell = math.sqrt(12 * inertia / mass)
+    r = 3 * diameter / ell  # = sqrt(1 - u^2) + 2 u, increasing on [0, 2/sqrt5] from 1 to sqrt5
+    if not 1.0 <= r <= math.sqrt(5.0):
+        raise ValueError(f"drag diameter {diameter:g} not reachable for a segment of length {ell:g}")
+    # sqrt(1 - u^2) = r - 2u  ->  5 u^2 - 4 r u + r^2 - 1 = 0, the smaller root
+    u = (2 * r - math.sqrt(4 * r * r - 5 * (r * r - 1))) / 5
+    return mass * (u * ell) ** 2 / 6
+
+
+# ------------------------------------------------------------------------------ builder
+@dataclasses.dataclass(frozen=True)
+class Design:
+    """What the builder decided for a case: N, dt, the calibration, and the stability numbers."""
+
+    segments: int
+    timestep: float  # units of 1/f0
+    calibration: ChainCalibration
+    omega_max: float  # highest frequency of the linearised (calibrated) chain
+    stable_limit: float  # dt limit of semi-implicit Euler for it
+    drag: float  # c in the engine, Euler-corrected (discrete_damping)
+
+
+def design(case: Case, *, segments: int | None = None) -> Design:
+    """N from the case or the fidelity, dt from the case or automatic, then the calibration.
+
+    The automatic dt starts from the plain chain; a calibration that raises omega_max shortens it
+    (and is redone at the new dt) until dt <= STABILITY_MARGIN x the calibrated chain's limit.
+    """
+    g = case.groups
+    n = segments_for(case, segments)
+    dt = timestep_for(case, n)
+    out = output_interval(case)
+    for _ in range(4):
+        cal = calibration(g, n, dt)
+        c_model = discrete_damping(g.kappa, dt) if g.kappa else 0.0
+        omega_max = highest_frequency(cal, g)
+        limit = stable_limit(omega_max, c_model)
+        if case.mujoco.timestep_star is not None or dt <= STABILITY_MARGIN * limit * (1 + 1e-9):
+            break
+        dt = out / math.ceil(out / (STABILITY_MARGIN * limit))
+    if dt >= limit:
+        raise CaseError(f"{case.source or case.name}: mujoco.timestep_star: {dt:g} is above the stable limit "
+                        f"{limit:.4g} of the N = {n} chain (omega_max = {omega_max:.4g}; accepted: < {limit:.4g}, "
+                        f"or leave it out for the automatic {STABILITY_MARGIN:g} x limit)")
+    return Design(segments=n, timestep=dt, calibration=cal, omega_max=omega_max, stable_limit=limit, drag=c_model)
+
+
+def build_spec(case: Case, *, segments: int | None = None, design: Design | None = None) -> mujoco.MjSpec:
+    """The pipette model of `case` (a pure function of the case): names as in the module docstring.
+
+    design: a `design(case, segments=...)` already computed (skips recomputing the calibration).
+    """
+    g = case.groups
+    des = design if design is not None else globals()["design"](case, segments=segments)
+    n, dt, cal, c_model = des.segments, des.timestep, des.calibration, des.drag
+    u = units_mod.units(case)
+    k = units_mod.constants(g)
+
+    spec = mujoco.MjSpec()
+    spec.modelname = f"pipette_{case.name}"
+    spec.comment = units_mod.describe(case)
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    opt = spec.option
+    opt.timestep = dt
+    opt.integrator = INTEGRATOR
+    opt.gravity = [0.0, 0.0, 0.0]
+    opt.density = 0.0
+    opt.viscosity = 2.0 * c_model / (3.0 * math.pi)
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    spec.stat.extent = 1.2
+    spec.stat.center = [0.5, 0.0, 0.0]
+
+    def visual(body, name, length, radius):
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, length, 0, 0],
+                      size=[radius, 0, 0], contype=0, conaffinity=0, group=1, rgba=[0.75, 0.85, 0.95, 0.6])
+
+    holder = spec.worldbody.add_body(name="holder")
+    holder.explicitinertial = True
+    holder.mass = HOLDER_MASS
+    holder.ipos = [0, 0, 0]  # unset (nan) ipos would drop the <inertial> from to_xml
+    holder.inertia = [HOLDER_INERTIA] * 3
+    holder.add_joint(name="base_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
+    holder.add_geom(name="holder_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.08, 0, 0, 0, 0, 0],
+                    size=[2.0 * u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1,
+                    rgba=[0.6, 0.6, 0.65, 1.0])
+
+    parent = holder
+    for i in range(n):
+        b = parent.add_body(name=f"seg_{i}", pos=[0.0 if i == 0 else float(cal.length[i - 1]), 0, 0])
+        b.explicitinertial = True
+        b.mass = float(cal.mass[i])
+        b.ipos = [float(cal.com[i]), 0, 0]
+        d = float(cal.mass[i]) / 2.0  # drag diameter: 3 pi mu d = c m with mu = 2 c / (3 pi)
+        b.inertia = [axial_inertia_for(float(cal.mass[i]), float(cal.inertia[i]), d),
+                     float(cal.inertia[i]), float(cal.inertia[i])]
+        b.add_joint(name=f"hinge_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                    stiffness=float(cal.stiffness[i]))
+        visual(b, f"seg_{i}_geom", float(cal.length[i]), u.outer_radius)
+        parent = b
+    parent.add_site(name="tip", pos=[float(cal.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
+
+    # drive: force = M_b ctrl - M_b w_s^2 q - (2 M_b w_s - c_holder) qdot; c_holder cancels the
+    # holder's own (tiny) fluid drag, so the feedforward M_b b'' is exact (sim/drive.py).
+    c_holder = 3 * math.pi * opt.viscosity * math.sqrt(6 * HOLDER_INERTIA / HOLDER_MASS)
+    drive = spec.add_actuator(name="drive", target="base_slide", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    drive.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    drive.gainprm[0] = HOLDER_MASS
+    drive.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    drive.biasprm[:3] = [0.0, -HOLDER_MASS * SERVO_OMEGA**2, -2 * HOLDER_MASS * SERVO_OMEGA + c_holder]
+
+    if g.tip == "spring":
+        spec.worldbody.add_site(name="membrane_ref", pos=[1.0, 0, 0], size=[u.outer_radius, 0, 0])
+        spring = spec.add_actuator(name="membrane_spring", target="tip", refsite="membrane_ref",
+                                   trntype=mujoco.mjtTrn.mjTRN_SITE, gear=[0, 1, 0, 0, 0, 0])
+        spring.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        spring.gainprm[0] = 0.0
+        spring.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        spring.biasprm[:3] = [0.0, -k.tip_spring, 0.0]
+    elif g.tip == "pinned":
+        anchor = spec.worldbody.add_body(name="membrane_anchor", pos=[1.0, 0, 0])
+        anchor.explicitinertial = True
+        anchor.mass = ANCHOR_MASS
+        anchor.ipos = [0, 0, 0]
+        anchor.inertia = [ANCHOR_MASS * 1e-4] * 3
+        anchor.add_joint(name="membrane_axial", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+        anchor.add_site(name="membrane_site", size=[u.outer_radius, 0, 0])
+        pin = spec.add_equality(name="membrane_pin", type=mujoco.mjtEq.mjEQ_CONNECT,
+                                objtype=mujoco.mjtObj.mjOBJ_SITE, name1="tip", name2="membrane_site")
+        pin.solref = [2 * dt, 1.0]  # the stiffest MuJoCo allows (refsafe: time constant >= 2 dt)
+        pin.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+    if k.axial_force:
+        load = spec.add_actuator(name="axial_load", target="tip", trntype=mujoco.mjtTrn.mjTRN_SITE,
+                                 gear=[1, 0, 0, 0, 0, 0])
+        load.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        load.gainprm[0] = 0.0
+        load.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        load.biasprm[:3] = [-k.axial_force, 0.0, 0.0]  # compressive, along the tip tangent
+
+    spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                    objname="tip")
+    spec.add_sensor(name="base_pos", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                    objname="base_slide")
+    spec.add_sensor(name="base_vel", type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                    objname="base_slide")
+    return spec
+
+
+def build_model(case: Case, *, segments: int | None = None, design: Design | None = None) -> mujoco.MjModel:
+    return build_spec(case, segments=segments, design=design).compile()
+
+
+def export_mjcf(case: Case, path, *, segments: int | None = None) -> str:
+    """Write the self-contained MJCF of `case` (no assets); returns the XML text."""
+    from icsi_pipette.trace import atomic_write
+
+    xml = build_spec(case, segments=segments).to_xml()
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as fh:
+            fh.write(xml)
+
+    atomic_write(path, write)
+    return xml

@@ -1,0 +1,93 @@
+"""The MuJoCo model's unit system, stated once; every conversion to or from model units is here.
+
+Model units are the paper's scaled units:
+
+    length   L            (the drawn-tip length: the tip is 1 long)
+    time     1 / f0       (one model second = one forcing period of the decaying sine)
+    mass     rhoA L       (the tip's mass is 1; rhoA = glass wall + fill)
+
+so in the model EI = lam, the fluid damping per length c = kappa, the axial follower force T = zeta
+and the tip spring k_L = lam phi. Displacements are geometric: the model base moves by a0/L per
+unit w* (the paper's 12 um / 1.1 mm = 0.0109), so rotations are the true ones and the chain's
+geometric nonlinearity stays realistic; traces are divided by a0/L.
+
+Group-only cases ([scaled]) have no SI values; they use the paper's nominal geometry
+(L = 1.1 mm, Do = 10 um, Di = 8 um, a0 = 12 um) for the radii drawn and the amplitude only;
+their groups stay exact. SI values would not compile (masses ~1e-9 kg are near mjMINVAL).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from icsi_pipette.models.case import Case, Groups
+
+# The paper's geometry, section III.A [m]: used for radii and amplitude of group-only cases.
+NOMINAL_LENGTH = 1.1e-3
+NOMINAL_OUTER_DIAMETER = 10e-6
+NOMINAL_INNER_DIAMETER = 8e-6
+NOMINAL_AMPLITUDE = 12e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelUnits:
+    """Scales of one case's model. SI fields are None for group-only cases (no seconds, no kg)."""
+
+    amplitude: float  # model displacement per unit w*: a0 / L
+    outer_radius: float  # Do / (2 L), drawn radius of the capsules
+    inner_radius: float  # Di / (2 L)
+    nominal: bool  # True: the geometry above is the paper's nominal one (group-only case)
+    length_m: float  # L [m]
+    time_s: float | None  # 1 / f0 [s]
+    mass_kg: float | None  # rhoA L [kg]
+
+    def w_star(self, y_model):
+        """Model lateral displacement -> w* (= w / a0)."""
+        return y_model / self.amplitude
+
+    def y_model(self, w_star):
+        """w* -> model lateral displacement."""
+        return w_star * self.amplitude
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainConstants:
+    """The continuum's coefficients in model units (per unit length where it applies)."""
+
+    bending_stiffness: float  # EI = lam
+    mass_per_length: float  # rhoA = 1
+    damping: float  # c = kappa (on absolute lateral velocity)
+    axial_force: float  # T = zeta (compressive follower load at the tip)
+    tip_spring: float  # k_L = lam phi (0 unless tip = spring)
+
+
+def units(case: Case) -> ModelUnits:
+    p = case.physical
+    if p is None:
+        return ModelUnits(amplitude=NOMINAL_AMPLITUDE / NOMINAL_LENGTH,
+                          outer_radius=NOMINAL_OUTER_DIAMETER / (2 * NOMINAL_LENGTH),
+                          inner_radius=NOMINAL_INNER_DIAMETER / (2 * NOMINAL_LENGTH),
+                          nominal=True, length_m=NOMINAL_LENGTH, time_s=None, mass_kg=None)
+    return ModelUnits(amplitude=p.amplitude / p.length, outer_radius=p.outer_diameter / (2 * p.length),
+                      inner_radius=p.inner_diameter / (2 * p.length), nominal=False, length_m=p.length,
+                      time_s=1.0 / p.frequency, mass_kg=p.mass_per_length * p.length)
+
+
+def constants(groups: Groups) -> ChainConstants:
+    return ChainConstants(bending_stiffness=groups.lam, mass_per_length=1.0, damping=groups.kappa,
+                          axial_force=groups.zeta,
+                          tip_spring=groups.lam * groups.phi if groups.tip == "spring" else 0.0)
+
+
+def describe(case: Case) -> str:
+    """One paragraph for exported models: what a model unit means for this case."""
+    u = units(case)
+    text = (f"Model units: length L = {u.length_m * 1e3:g} mm (tip length 1), time 1/f0, mass rhoA L; "
+            f"EI = lambda = {case.groups.lam:g}, fluid c = kappa = {case.groups.kappa:g}, "
+            f"axial T = zeta = {case.groups.zeta:g}, tip spring = lambda phi = {case.groups.lam * case.groups.phi:g}; "
+            f"base amplitude a0/L = {u.amplitude:g} per unit w*.")
+    if u.time_s is not None:
+        text += f" One model second = {u.time_s * 1e3:g} ms; one mass unit = {u.mass_kg:g} kg."
+    else:
+        text += " Group-only case: nominal paper geometry for radii and amplitude."
+    return text

@@ -1,0 +1,110 @@
+"""Off-screen OpenGL back-end selection: must happen BEFORE `import mujoco`.
+
+MuJoCo reads MUJOCO_GL (and PyOpenGL reads PYOPENGL_PLATFORM) once, at import time; a process
+cannot switch afterwards. `select(name)` therefore
+  1. checks that the system library is present (one-line error naming the Debian package),
+  2. sets both environment variables if mujoco/OpenGL are not imported yet,
+  3. returns False if mujoco was already imported with another back-end: the caller must then
+     render in a subprocess (`run_in_subprocess`), which is what `renders.video` does.
+Nothing in this module imports mujoco.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import dataclasses
+import os
+import subprocess
+import sys
+from typing import Callable, Sequence
+
+from icsi_pipette.errors import PipetteError
+
+
+class BackendError(PipetteError):
+    """Unknown back-end, or its system library is missing."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Backend:
+    name: str
+    libraries: tuple[str, ...]  # ctypes.util.find_library names PyOpenGL loads
+    packages: str  # Debian packages that provide them
+    note: str
+
+
+BACKENDS: dict[str, Backend] = {
+    "egl": Backend("egl", ("EGL", "GL"), "libegl1 libgl1-mesa-dri",
+                   "EGL through Mesa (llvmpipe software rasteriser when there is no GPU)"),
+    "osmesa": Backend("osmesa", ("OSMesa",), "libosmesa6", "Mesa's off-screen software renderer"),
+}
+DEFAULT = "egl"
+
+
+def get(name: str) -> Backend:
+    try:
+        return BACKENDS[name]
+    except KeyError:
+        raise BackendError(f"--backend {name!r}: unknown back-end (accepted: {', '.join(BACKENDS)})") from None
+
+
+def check_library(name: str, *, find: Callable[[str], str | None] = ctypes.util.find_library) -> None:
+    """Raise one line naming the Debian package if the back-end's shared library cannot be found."""
+    b = get(name)
+    for lib in b.libraries:
+        path = find(lib)
+        if path is None:
+            raise BackendError(f"back-end {name}: the system library lib{lib} is missing; "
+                               f"install it with: apt-get install -y {b.packages}")
+        try:
+            ctypes.CDLL(path)
+        except OSError as e:
+            raise BackendError(f"back-end {name}: cannot load {path} ({e}); "
+                               f"reinstall it with: apt-get install -y {b.packages}") from None
+
+
+def imported_backend() -> str | None:
+    """The back-end the already-imported mujoco uses, or None if mujoco is not imported yet."""
+    if "mujoco" not in sys.modules:
+        return None
+    gl = sys.modules.get("mujoco.rendering.classic.gl_context")
+    chosen = getattr(gl, "_MUJOCO_GL", None) if gl is not None else None
+    if chosen is None:
+        chosen = os.environ.get("MUJOCO_GL", "").lower().strip()
+    return chosen or "glfw"
+
+
+def select(name: str = DEFAULT) -> bool:
+    """Choose the back-end for this process. True: render here; False: use a subprocess.
+
+    Raises BackendError for an unknown name or a missing library.
+    """
+    check_library(name)
+    current = imported_backend()
+    if current is not None:
+        return current == name
+    opengl_platform = os.environ.get("PYOPENGL_PLATFORM", "").lower()
+    if "OpenGL" in sys.modules and opengl_platform not in ("", name):
+        return False
+    os.environ["MUJOCO_GL"] = name
+    os.environ["PYOPENGL_PLATFORM"] = name
+    return True
+
+
+def subprocess_env(name: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env["MUJOCO_GL"] = name
+    env["PYOPENGL_PLATFORM"] = name
+    return env
+
+
+def run_in_subprocess(name: str, argv: Sequence[str]) -> None:
+    """Run `pipette ARGV` in a fresh interpreter with back-end NAME (used when this process cannot)."""
+    proc = subprocess.run([sys.executable, "-m", "icsi_pipette.cli", *argv], env=subprocess_env(name),
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise BackendError(f"rendering subprocess with back-end {name} failed: {last}")
+    if proc.stdout:
+        sys.stdout.write(proc.stdout)

@@ -1,0 +1,277 @@
+"""Off-screen animation of a simulated pipette: frames, overlays, MP4/GIF files.
+
+Call `backend.select(name)` before anything imports mujoco (the CLI does); `render_case` checks and,
+if this process already runs mujoco with another back-end, renders in a subprocess instead.
+
+Time: the video shows the case's t* range; a frame every fps^-1 video seconds, i.e. every
+f0 / (fps * slowdown) in t* (slowdown = video seconds per physical second; the default f0 shows
+one forcing period per second of video). Space: the pipette joints are set to the simulated
+values times `magnify` (display only: the physics ran unmagnified); the overlay says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+import time
+from typing import Callable, Mapping
+
+import numpy as np
+
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.renders import backend as backends
+from icsi_pipette.renders import overlay
+
+NOMINAL_F0 = 6000.0  # Hz, for the time axis of group-only cases (the paper's forcing frequency)
+FORMATS = (".mp4", ".gif")
+History = Mapping[str, np.ndarray]  # joint name -> (T,) values in model units (L, rad)
+
+
+class RenderError(PipetteError):
+    """Bad render settings (camera, size, format...)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """How to film a case. slowdown None = f0 (one forcing period per video second)."""
+
+    camera: str = "microscope"
+    width: int = 960
+    height: int = 540
+    fps: float = 30.0
+    magnify: float = 10.0
+    slowdown: float | None = None
+    backend: str = backends.DEFAULT
+
+    def check(self, out: str | os.PathLike | None = None) -> None:
+        backends.get(self.backend)
+        names = scene_cameras()
+        if self.camera not in names:
+            raise RenderError(f"--camera {self.camera!r}: no such camera in the scene (accepted: {', '.join(names)})")
+        if not (16 <= self.width <= 3840 and 16 <= self.height <= 2160):
+            raise RenderError(f"--width/--height {self.width}x{self.height}: out of range (accepted: 16 to 3840 x 16 to 2160)")
+        if out is not None and pathlib.Path(out).suffix.lower() == ".mp4" and (self.width % 2 or self.height % 2):
+            raise RenderError(f"--width/--height {self.width}x{self.height}: H.264 needs even sizes")
+        if not 1 <= self.fps <= 240:
+            raise RenderError(f"--fps {self.fps:g}: out of range (accepted: 1 to 240)")
+        if not 0 < self.magnify <= 1000:
+            raise RenderError(f"--magnify {self.magnify:g}: out of range (accepted: > 0 and <= 1000)")
+        if self.slowdown is not None and not self.slowdown > 0:
+            raise RenderError(f"--slowdown {self.slowdown:g}: must be > 0")
+        if out is not None and pathlib.Path(out).suffix.lower() not in FORMATS:
+            raise RenderError(f"--out {out}: unknown format (accepted: {', '.join(FORMATS)})")
+
+
+def scene_cameras() -> list[str]:
+    """Camera names of models/scene.xml, read without importing mujoco."""
+    import xml.etree.ElementTree as ET
+    from importlib import resources
+
+    root = ET.parse(str(resources.files("icsi_pipette.models") / "scene.xml")).getroot()
+    return [c.get("name") for c in root.iter("camera") if c.get("name")]
+
+
+def forcing_frequency(case) -> float:
+    return case.physical.frequency if case.physical is not None else NOMINAL_F0
+
+
+def frame_times(case, settings: Settings, *, max_frames: int | None = None) -> np.ndarray:
+    """t* of every frame (T,), from 0 over the case's periods."""
+    f0 = forcing_frequency(case)
+    slowdown = settings.slowdown or f0
+    dt_star = f0 / (settings.fps * slowdown)
+    n = int(np.floor(case.periods / dt_star + 1e-9)) + 1
+    if max_frames is not None:
+        n = min(n, max_frames)
+    return np.arange(n) * dt_star
+
+
+def _scene_option():
+    import mujoco
+
+    opt = mujoco.MjvOption()
+    opt.sitegroup[:] = 0  # the tip site is an interface element, not part of the picture
+    return opt
+
+
+def camera_names(model) -> list[str]:
+    return [model.camera(i).name for i in range(model.ncam)]
+
+
+def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, width: int, height: int,
+                  magnify: float, title: str, f0: float, annotate: bool = True) -> np.ndarray:
+    """Frames (T, H, W, 3) uint8 of `scene` (models.scene.Scene) posed from `history` at t_star (T,).
+
+    history values must be sampled at t_star (same length T).
+    """
+    import mujoco
+
+    model = scene.model
+    names = camera_names(model)
+    if camera not in names:
+        raise RenderError(f"--camera {camera!r}: no such camera in the scene (accepted: {', '.join(names)})")
+    t_star = np.asarray(t_star, float)
+    for k, v in history.items():
+        if np.shape(v) != t_star.shape:
+            raise RenderError(f"history[{k!r}]: shape {np.shape(v)}, expected {t_star.shape}")
+    cam = model.camera(camera)
+    # the cameras are framed for 16:9; a narrower frame keeps the horizontal field (the tip's length)
+    aspect = width / height
+    if aspect < 16 / 9:
+        if model.cam_projection[cam.id] == mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC:
+            model.cam_fovy[cam.id] *= (16 / 9) / aspect
+        else:
+            half = np.radians(model.cam_fovy[cam.id]) / 2
+            model.cam_fovy[cam.id] = np.degrees(2 * np.arctan(np.tan(half) * (16 / 9) / aspect))
+    px_axial = px_lateral = None
+    if model.cam_projection[cam.id] == mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC:
+        px_per_unit = height / float(model.cam_fovy[cam.id])  # orthographic fovy = view height in length units
+        px_axial = px_per_unit / scene.metres_per_unit
+        px_lateral = px_axial * magnify
+    data = mujoco.MjData(model)
+    out = np.empty((len(t_star), height, width, 3), np.uint8)
+    opt = _scene_option()
+    try:
+        renderer = mujoco.Renderer(model, height=height, width=width)
+    except Exception as e:  # the GL context: a missing or broken system library
+        raise RenderError(f"cannot create an off-screen GL context ({type(e).__name__}: {e})".splitlines()[0]) from None
+    try:
+        mesh_id = model.mesh("oolemma_mesh").id if scene.dent_weight is not None else None
+        for i, ts in enumerate(t_star):
+            scene.pose(data, {k: v[i] for k, v in history.items()}, magnify=magnify)
+            if mesh_id is not None:  # the dent follows the tip: re-upload the oolemma's vertices
+                adr, n = int(model.mesh_vertadr[mesh_id]), int(model.mesh_vertnum[mesh_id])
+                model.mesh_vert[adr:adr + n] = scene.dent_vertices(data)
+                mujoco.mjr_uploadMesh(model, renderer._mjr_context, mesh_id)  # Renderer keeps its context private
+            renderer.update_scene(data, camera=camera, scene_option=opt)
+            frame = renderer.render()
+            if annotate:
+                frame = overlay.draw(frame, overlay.Annotation(
+                    title=title, time_ms=1e3 * ts / f0, t_star=float(ts), magnify=magnify,
+                    px_per_m_axial=px_axial, px_per_m_lateral=px_lateral))
+            out[i] = frame
+    finally:
+        renderer.close()
+    return out
+
+
+def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> None:
+    """MP4 (H.264 through imageio-ffmpeg's bundled ffmpeg) or GIF, by suffix; atomic."""
+    from icsi_pipette.trace import atomic_write
+
+    path = pathlib.Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS:
+        raise RenderError(f"{path}: unknown format (accepted: {', '.join(FORMATS)})")
+    if suffix == ".mp4":
+        import imageio_ffmpeg
+        import mediapy
+
+        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+        atomic_write(path, lambda tmp: mediapy.write_video(tmp, frames, fps=fps))
+    else:
+        from PIL import Image
+
+        imgs = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
+        ms = max(20, int(round(1000 / fps)))  # GIF delays are in 10 ms; browsers clamp < 20 ms
+        atomic_write(path, lambda tmp: imgs[0].save(tmp, format="GIF", save_all=True, append_images=imgs[1:],
+                                                   duration=ms, loop=0, optimize=False))
+
+
+def read_frame_count(path: str | os.PathLike) -> int:
+    import imageio_ffmpeg
+    import mediapy
+
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    return len(mediapy.read_video(str(path)))
+
+
+HistorySource = Callable[..., History]
+
+
+def default_history(case, t_star: np.ndarray) -> History:
+    """The simulated joint history at t_star, from sim/ (see renders.source)."""
+    from icsi_pipette.renders import source
+
+    return source.joint_history(case, t_star)
+
+
+def film(case, settings: Settings, *, pipette=None, history: History | None = None, title: str | None = None,
+         max_frames: int | None = None) -> tuple[np.ndarray, dict]:
+    """Frames of one case and timing facts. Needs the back-end already selected in this process."""
+    from icsi_pipette.models import scene as scenes
+
+    t0 = time.perf_counter()
+    t_star = frame_times(case, settings, max_frames=max_frames)
+    hist = history if history is not None else default_history(case, t_star)
+    t1 = time.perf_counter()
+    sc = scenes.build_scene(case, pipette=pipette, width=settings.width, height=settings.height)
+    frames = render_frames(sc, hist, t_star, camera=settings.camera, width=settings.width,
+                           height=settings.height, magnify=settings.magnify, title=title or case.name,
+                           f0=forcing_frequency(case))
+    t2 = time.perf_counter()
+    return frames, {"frames": len(frames), "simulate_s": t1 - t0, "render_s": t2 - t1,
+                    "render_fps": len(frames) / max(t2 - t1, 1e-9)}
+
+
+def _argv(cases: list[str], out, s: Settings) -> list[str]:
+    argv = ["render", *cases, "--out", str(out), "--backend", s.backend, "--camera", s.camera,
+            "--width", str(s.width), "--height", str(s.height), "--fps", str(s.fps), "--magnify", str(s.magnify)]
+    if s.slowdown is not None:
+        argv += ["--slowdown", str(s.slowdown)]
+    if len(cases) == 2:
+        argv.insert(1, "--side-by-side")
+    return argv
+
+
+def render(cases: list[str], out: str | os.PathLike, settings: Settings = Settings()) -> dict:
+    """`pipette render`: one case, or two side by side; writes OUT (.mp4/.gif) and returns facts.
+
+    Selects the back-end; if mujoco is already imported here with another one, re-runs the
+    command in a fresh interpreter (a process cannot switch GL back-ends).
+    """
+    from icsi_pipette.models import case as cases_mod
+
+    settings.check(out)
+    if not 1 <= len(cases) <= 2:
+        raise RenderError("render: give one case, or two with --side-by-side")
+    loaded = [cases_mod.load(c) for c in cases]  # fail early on a bad case name
+    if not backends.select(settings.backend):
+        t0 = time.perf_counter()
+        backends.run_in_subprocess(settings.backend, _argv(list(cases), out, settings))
+        return {"out": str(out), "subprocess": True, "wall_s": time.perf_counter() - t0}
+    facts: dict = {"out": str(out), "backend": settings.backend, "camera": settings.camera}
+    if len(loaded) == 1:
+        frames, f = film(loaded[0], settings)
+        facts |= f
+    else:
+        frames = side_by_side(loaded, settings, facts)
+    t0 = time.perf_counter()
+    write_video(out, frames, fps=settings.fps)
+    facts |= {"write_s": time.perf_counter() - t0, "bytes": pathlib.Path(out).stat().st_size,
+              "width": int(frames.shape[2]), "height": int(frames.shape[1])}
+    return facts
+
+
+def side_by_side(loaded, settings: Settings, facts: dict) -> np.ndarray:
+    """Two cases on one common time axis (the first case's), one panel above the other (the tip
+    is long and horizontal: stacked panels keep it large), each half the height."""
+    half = dataclasses.replace(settings, height=(settings.height // 2) & ~1)
+    panels = []
+    t_common = frame_times(loaded[0], settings)
+    for c in loaded:
+        c_t = c.replace(periods=min(c.periods, loaded[0].periods))
+        frames, f = film(c_t, half, title=c.name, max_frames=len(t_common))
+        panels.append(np.stack([overlay.label(fr, _describe(c)) for fr in frames]))
+        facts[f"render_s_{c.name}"] = f["render_s"]
+    n = min(len(p) for p in panels)
+    facts["frames"] = n
+    return np.concatenate([p[:n] for p in panels], axis=1)
+
+
+def _describe(c) -> str:
+    fill = c.physical.fill_material if c.physical is not None else ""
+    g = c.groups
+    where = "in liquid" if g.kappa > 0 else "in air"
+    return f"{fill + ' tip, ' if fill else ''}{where}: λ = {g.lam:.3g}, κ = {g.kappa:.3g}"

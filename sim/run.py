@@ -1,0 +1,260 @@
+"""Run the MuJoCo pipette: traces at stations (`trace`), and the linearised model's modes (`modes`).
+
+The model is models/pipette.py's; the holder is driven by sim/drive.py's controls; the steps run
+in C through mujoco.rollout in chunks (a progress bar on long runs). The dt divides the case's
+output interval, so the output samples are simulation states (no interpolation) unless the case
+fixes a dt that does not, in which case the tip is interpolated with a cubic spline.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from typing import Sequence
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from icsi_pipette.errors import SimulationError
+from icsi_pipette.models import pipette, units
+from icsi_pipette.models.case import Case
+from icsi_pipette.sim import drive
+from icsi_pipette.trace import Mode, Trace
+
+CHUNK = 20_000  # steps per rollout call: bounds memory, paces the progress bar
+PROGRESS_STEPS = 200_000  # runs longer than this show a progress bar (on a terminal)
+TRACKING_LIMIT = 1e-3  # max |q_base - b| in units of a0 before the run is refused
+_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_INERTIA", "mjWARN_CNSTRFULL")
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """A finished simulation on the case's output grid.
+
+    t_star: (S,); w_star: (S, K) absolute lateral deflection / a0 at `stations` (K,);
+    base_star: (S,) realised holder position / a0; meta: N, dt, steps, wall time, tracking error.
+    """
+
+    t_star: np.ndarray
+    stations: np.ndarray
+    w_star: np.ndarray
+    base_star: np.ndarray
+    meta: dict
+
+
+def _state_size(model: mujoco.MjModel) -> int:
+    return mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+def _layout(model: mujoco.MjModel) -> tuple[int, np.ndarray, np.ndarray]:
+    """qpos addresses in the FULLPHYSICS state (time first): base, hinges (N,), segment lengths (N,)."""
+    n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+    base = 1 + model.joint("base_slide").qposadr[0]
+    hinges = 1 + np.array([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
+    lengths = np.array([model.body(f"seg_{i + 1}").pos[0] for i in range(n - 1)] + [model.site("tip").pos[0]])
+    return int(base), hinges, lengths
+
+
+def lateral(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -> np.ndarray:
+    """Exact planar kinematics: lateral position (model units) of the material points at arc
+    lengths `stations` (K,) from states (T, nstate) -> (T, K)."""
+    base, hinges, h = _layout(model)
+    phi = np.cumsum(states[:, hinges], axis=1)  # absolute segment angles (T, N)
+    ends = np.concatenate([np.zeros((len(states), 1)), np.cumsum(h * np.sin(phi), axis=1)], axis=1)
+    s_nodes = np.concatenate([[0.0], np.cumsum(h)])
+    out = np.empty((len(states), len(stations)))
+    for k, s in enumerate(stations):
+        i = int(np.clip(np.searchsorted(s_nodes, s, side="right") - 1, 0, len(h) - 1))
+        out[:, k] = ends[:, i] + (s - s_nodes[i]) * np.sin(phi[:, i])
+    return states[:, [base]] + out
+
+
+def _check_warnings(data: mujoco.MjData, where: str) -> None:
+    for name in _WARNINGS:
+        w = data.warning[getattr(mujoco.mjtWarning, name)]
+        if w.number:
+            raise SimulationError(f"MuJoCo reported {name} (DOF {w.lastinfo}, {w.number}x) {where}: the run went "
+                                  f"unstable and MuJoCo reset it; lower mujoco.timestep_star or leave it automatic")
+
+
+def _show_progress(steps: int, progress: bool | None) -> bool:
+    if progress is not None:
+        return progress
+    return steps > PROGRESS_STEPS and sys.stderr.isatty() and "PYTEST_CURRENT_TEST" not in os.environ
+
+
+def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
+             model: mujoco.MjModel | None = None, progress: bool | None = None) -> Run:
+    """Drive the holder through the case's base history and record the stations (x* in [0, 1])."""
+    t0 = time.perf_counter()
+    stations = np.asarray(stations, dtype=float)
+    if np.any((stations < 0) | (stations > 1)):
+        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
+    cal_name = "given model"
+    if model is None:
+        des = pipette.design(case, segments=segments)
+        cal_name = des.calibration.source
+        model = pipette.build_model(case, design=des)
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # we read the state, not sensors
+    dt = float(model.opt.timestep)
+    amp = units.units(case).amplitude
+    mass_b, omega_s = drive.drive_parameters(model)
+    t_out = case.time_grid()
+    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
+    ratio = pipette.output_interval(case) / dt
+    stride = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-6 else 0  # 0: interpolate
+
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(_state_size(model))
+    mujoco.mj_getState(model, data, state, spec_state)
+    i_drive = model.actuator("drive").id
+    base_i, _, _ = _layout(model)
+
+    kept_t, kept_states = [0.0], [state.copy()]
+    track = 0.0
+    bar = None
+    if _show_progress(steps, progress):
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, unit="step", desc=f"mujoco {case.name}", leave=False)
+    done = 0
+    while done < steps:
+        k = min(CHUNK, steps - done)
+        ctrl = np.zeros((k, model.nu))
+        ctrl[:, i_drive] = drive.controls(case.base, timestep=dt, steps=k, amplitude=amp, servo_omega=omega_s,
+                                          start=done)
+        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
+        states = states[0]
+        if not np.all(np.isfinite(states)):
+            raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
+                                  f"(dt = {dt:g}, N = {len(_layout(model)[1])}): the run diverged")
+        _check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        n_idx = done + 1 + np.arange(k)
+        ref = drive.references(case.base, timestep=dt, steps=n_idx, amplitude=amp)
+        track = max(track, float(np.max(np.abs(states[:, base_i] - ref))) / amp)
+        if stride:
+            sel = np.nonzero(n_idx % stride == 0)[0]
+        else:
+            sel = np.arange(k)
+        kept_t.extend((n_idx[sel] * dt).tolist())
+        kept_states.extend(states[sel])
+        state = states[-1].copy()
+        done += k
+        if bar is not None:
+            bar.update(k)
+    if bar is not None:
+        bar.close()
+    kept_states = np.asarray(kept_states)
+    kept_t = np.asarray(kept_t)
+    w_model = lateral(kept_states, model, stations)
+    base_model = kept_states[:, base_i]
+    if stride:
+        idx = np.rint(t_out / (stride * dt)).astype(int)
+        w_model, base_model = w_model[idx], base_model[idx]
+    else:
+        from scipy.interpolate import CubicSpline
+
+        w_model = CubicSpline(kept_t, w_model, axis=0)(t_out)
+        base_model = CubicSpline(kept_t, base_model)(t_out)
+    if track > TRACKING_LIMIT:
+        raise SimulationError(f"{case.name}: the holder missed the base history by {track:.3g} a0 "
+                              f"(limit {TRACKING_LIMIT:g} a0); the drive cannot follow this base motion at dt = {dt:g}")
+    meta = {"segments": len(_layout(model)[1]), "timestep_star": dt, "calibration": cal_name, "steps": steps,
+            "tracking_error": track, "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
+            "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
+    return Run(t_star=t_out, stations=stations, w_star=w_model / units.units(case).amplitude,
+               base_star=base_model / amp, meta=meta)
+
+
+def trace(case: Case, *, station: float = 1.0, segments: int | None = None, progress: bool | None = None) -> Trace:
+    """Absolute lateral deflection w*(station, t*) on case.time_grid() from the MuJoCo chain."""
+    run = simulate(case, stations=(station,), segments=segments, progress=progress)
+    return Trace(method="mujoco", station=station, t_star=run.t_star, w_star=run.w_star[:, 0],
+                 base_star=run.base_star, meta=run.meta)
+
+
+# ------------------------------------------------------------------------------ modes
+def locked_model(case: Case, *, segments: int | None = None) -> mujoco.MjModel:
+    """The pipette model with the holder welded to the world (base_slide, drive, base sensors removed)."""
+    spec = pipette.build_spec(case, segments=segments)
+    for name in ("base_pos", "base_vel"):
+        spec.delete(spec.sensor(name))
+    spec.delete(spec.actuator("drive"))
+    spec.delete(spec.joint("base_slide"))
+    return spec.compile()
+
+
+def linearise(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Central differences of qacc about qpos0 at rest: (dqacc/dq, dqacc/dv), each (nv, nv).
+
+    Every joint here is a hinge or a slide (nq = nv), so qpos perturbations are plain additions.
+    """
+    data = mujoco.MjData(model)
+    nv = model.nv
+    a_q, a_v = np.zeros((nv, nv)), np.zeros((nv, nv))
+    for j in range(nv):
+        for sign in (1, -1):
+            for which, mat in (("q", a_q), ("v", a_v)):
+                mujoco.mj_resetData(model, data)
+                (data.qpos if which == "q" else data.qvel)[j] += sign * eps
+                mujoco.mj_forward(model, data)
+                mat[:, j] += sign * data.qacc / (2 * eps)
+    return a_q, a_v
+
+
+def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete: bool = True) -> list[Mode]:
+    """Natural frequencies of the linearised MuJoCo chain (holder held), lowest first.
+
+    omega_n from the undamped part dqacc/dq (eigenvalues -omega^2; past a flutter point |omega|);
+    drag per mode from the left/right eigenvectors, c_n = y^H (-dqacc/dv) x / y^H x (= the engine's
+    c for every mode when the drag is mass-proportional). discrete=True (default) reports what the
+    Euler run shows: the symplectic-Euler frequency (2/dt) arcsin(omega dt/2) and the decay
+    -ln(1 - c_n dt)/dt (the per-step modal factor), damping ratio = decay / (2 omega).
+    """
+    model = locked_model(case, segments=segments)
+    dt = float(model.opt.timestep)
+    a_q, a_v = linearise(model)
+    # drop the light axial anchor of a pinned tip: no stiffness, decoupled to first order
+    keep = [i for i in range(model.nv) if model.jnt_type[model.dof_jntid[i]] == mujoco.mjtJoint.mjJNT_HINGE]
+    a_q, a_v = a_q[np.ix_(keep, keep)], a_v[np.ix_(keep, keep)]
+    lam, right = np.linalg.eig(a_q)
+    left = np.linalg.inv(right).conj().T
+    omega = np.sqrt(-lam.astype(complex))
+    order = np.argsort(np.abs(omega))
+    out = []
+    for n, i in enumerate(order[:count], start=1):
+        x, y = right[:, i], left[:, i]
+        c = float(np.real((y.conj() @ (-a_v) @ x) / (y.conj() @ x)))
+        w = float(np.abs(omega[i]))
+        if discrete:
+            w = 2.0 / dt * math.asin(min(w * dt / 2.0, 1.0))
+            c = -math.log1p(-c * dt) / dt if c * dt < 1 else math.inf
+        out.append(Mode(n=n, omega=w, damping_ratio=c / (2 * w)))
+    return out
+
+
+# ------------------------------------------------------------------------------ derived outputs
+def profiles(case: Case, x: np.ndarray, *, segments: int | None = None, progress: bool | None = None) -> np.ndarray:
+    """w*(x_p, t_s): (S, P) on case.time_grid() for stations x (P,) in [0, 1] (one run)."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    return simulate(case, stations=x, segments=segments, progress=progress).w_star
+
+
+def shear_force(case: Case, *, segments: int | None = None) -> dict:
+    """Tip shear force of a spring tip, F_s = k_L a0 w*(1, t) (N for physical cases, else in units
+    of k_L a0), the columns of compare/analytic.py's shear_force. Returns {"t_star", "force", "unit", "meta"}."""
+    from icsi_pipette.errors import PipetteError
+
+    if case.groups.tip != "spring":
+        raise PipetteError(f"shear_force --method mujoco: tip = {case.groups.tip} (accepted: tip = spring)")
+    tr = trace(case, station=1.0, segments=segments)
+    p = case.physical
+    if p is not None:
+        return {"t_star": tr.t_star, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
+    return {"t_star": tr.t_star, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}

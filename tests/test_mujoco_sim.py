@@ -1,0 +1,169 @@
+"""Simulating the MuJoCo pipette (sim/run.py): drive, drag, pinned tip, errors, modes, paper traces.
+
+Sized for CI (< ~2 min on a loaded 2-core machine): coarse N where a test is about the drive or a
+constraint, default N only where the claim is about the default fidelity.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout
+
+from icsi_pipette.compare import analytic, metrics
+from icsi_pipette.errors import SimulationError
+from icsi_pipette.models import case, pipette
+from icsi_pipette.sim import run
+
+
+def _scaled(scaled: dict, *, excitation: dict | None = None, periods: float = 2.0, samples: int = 1001,
+            mujoco_table: dict | None = None, base_dir=None, name: str = "t") -> case.Case:
+    data = {"scaled": scaled, "output": {"periods": periods, "samples": samples}}
+    if excitation:
+        data["excitation"] = excitation
+    if mujoco_table:
+        data["mujoco"] = mujoco_table
+    return case.from_dict(data, name=name, base_dir=base_dir)
+
+
+@functools.cache
+def _analytic(name: str):
+    return analytic.trace(case.load(name))
+
+
+# ------------------------------------------------------------------------------ drive
+def _sampled_case(tmp_path) -> case.Case:
+    t = np.linspace(0, 2.0, 41)
+    w = np.sin(np.pi * t) ** 2 * np.cos(3 * t)  # starts at rest at the origin
+    (tmp_path / "base.csv").write_text("t_star,w_star\n" + "\n".join(f"{a:.6f},{b:.9f}" for a, b in zip(t, w)))
+    return _scaled({"lambda": 0.47, "kappa": 5.6}, excitation={"kind": "sampled", "file": "base.csv"},
+                   base_dir=tmp_path, mujoco_table={"segments": 6})
+
+
+@pytest.mark.parametrize("kind", ["decaying_sine", "tanh_step", "smooth_onset", "sampled"])
+def test_drive_realises_the_base_history(kind, tmp_path):
+    seg = {"segments": 6}
+    c = {
+        "decaying_sine": lambda: _scaled({"lambda": 0.47, "eta": 0.17}, mujoco_table=seg),
+        "tanh_step": lambda: _scaled({"lambda": 5.38, "kappa": 64.4, "step_rate": 100.0},
+                                     excitation={"kind": "tanh_step"}, mujoco_table=seg),
+        "smooth_onset": lambda: _scaled({"lambda": 0.47, "kappa": 5.6, "onset_time": 0.3},
+                                        excitation={"onset": "smooth"}, mujoco_table=seg),
+        "sampled": lambda: _sampled_case(tmp_path),
+    }[kind]()
+    tr = run.trace(c)
+    # the issue's contract: realised base within 1e-3 a0 of the case's history, and reported
+    assert tr.meta["tracking_error"] < 1e-3
+    assert np.max(np.abs(tr.base_star - c.base(tr.t_star))) < 1e-3
+    assert np.max(np.abs(tr.w_star - tr.base_star)) > 1e-2  # the tip did respond
+
+
+def test_tip_station_matches_the_engine_sensor():
+    c = _scaled({"lambda": 0.47, "kappa": 5.6}, periods=0.3, samples=31, mujoco_table={"segments": 6})
+    model = pipette.build_model(c)
+    r = run.simulate(c, model=model, stations=(0.0, 1.0))
+    np.testing.assert_allclose(r.w_star[:, 0], r.base_star, atol=1e-12)  # x* = 0 is the holder
+    # the last output state through mj_forward: the tip_pos sensor is the same lateral position
+    data = mujoco.MjData(model)
+    mujoco.mj_resetData(model, data)
+    ctrl = np.zeros((1, int(round(0.3 / model.opt.timestep)), model.nu))
+    from icsi_pipette.sim import drive
+
+    ctrl[0, :, model.actuator("drive").id] = drive.controls(c.base, timestep=model.opt.timestep, steps=ctrl.shape[1],
+                                                            amplitude=0.012 / 1.1, servo_omega=pipette.SERVO_OMEGA)
+    state0 = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    states, _ = rollout.rollout(model, data, state0, ctrl)
+    mujoco.mj_setState(model, data, states[0, -1], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_forward(model, data)
+    y_tip = data.sensor("tip_pos").data[1] / (0.012 / 1.1)
+    assert y_tip == pytest.approx(r.w_star[-1, 1], rel=1e-9)
+
+
+# ------------------------------------------------------------------------------ drag
+def _decay(kappa: float) -> tuple[float, float]:
+    """Free decay of the linearised chain's mode 1 (holder held): (damping ratio, omega) measured
+    by a two-term linear prediction y_{n+1} = a y_n + b y_{n-1} fitted to the tip history."""
+    c = _scaled({"lambda": 0.47, "kappa": kappa}, periods=8.0, mujoco_table={"segments": 12})
+    model = run.locked_model(c)
+    a_q, _ = run.linearise(model)
+    lam, vec = np.linalg.eig(a_q)
+    shape = np.real(vec[:, np.argmax(np.real(lam))])  # mode 1: the least negative -omega^2
+    data = mujoco.MjData(model)
+    state0 = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    data.qpos[:] = 1e-4 * shape / np.abs(shape).max()
+    mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    steps = int(8.0 / model.opt.timestep)
+    _, sens = rollout.rollout(model, data, state0, nstep=steps)
+    y = sens[0, :, 1]  # tip_pos y (sensor of the state before each step)
+    a_mat = np.column_stack([y[1:-1], y[:-2]])
+    (p, q), *_ = np.linalg.lstsq(a_mat, y[2:], rcond=None)
+    z = np.roots([1.0, -p, -q])[0]
+    s = np.log(z) / model.opt.timestep
+    return float(-s.real / abs(s)), float(abs(s))
+
+
+def test_drag_alone_gives_the_modal_damping_ratio():
+    # Distributed drag c on absolute velocity damps every mode with zeta_n = c / (2 rhoA omega_n)
+    # (mass-proportional). Tolerance 0.5 %: the N = 12 chain's omega_1 is 0.3 % low, the decay
+    # itself is exact (Euler-corrected drag), nonlinearity at 1e-4 rad is ~1e-8.
+    kappa = 1.0
+    omega_exact = analytic.modes(_scaled({"lambda": 0.47, "kappa": kappa}), count=1)[0].omega
+    ratio, omega = _decay(kappa)
+    assert ratio == pytest.approx(kappa / (2 * omega_exact), rel=5e-3)
+    assert omega == pytest.approx(omega_exact, rel=5e-3)
+    undamped, _ = _decay(0.0)
+    assert abs(undamped) < 1e-6  # no other dissipation in the chain
+
+
+# ------------------------------------------------------------------------------ tips
+def test_pinned_tip_does_not_move():
+    c = _scaled({"lambda": 5.38, "kappa": 64.4, "eta": 0.17, "tip": "pinned"}, mujoco_table={"segments": 10})
+    r = run.simulate(c, stations=(0.5, 1.0))
+    mid, tip = np.abs(r.w_star).max(axis=0)
+    assert mid > 0.3  # the span moves ...
+    assert tip < 1e-5 * mid  # ... the pin holds (soft constraint, solref = 2 dt)
+
+
+@pytest.mark.parametrize("tip", ["free", "spring", "pinned"])
+def test_first_three_frequencies_at_default_segments(tip):
+    # issue 3: linearised MuJoCo frequencies within 0.5 % of the analytic ones at the default N
+    extra = {"free": {}, "spring": {"phi": 32.6, "zeta": 1.2}, "pinned": {"zeta": 1.2}}[tip]
+    c = _scaled({"lambda": 5.38, "kappa": 64.4, "tip": tip, **extra})
+    exact = [m.omega for m in analytic.modes(c, count=3)]
+    got = [m.omega for m in run.modes(c, count=3)]
+    np.testing.assert_allclose(got, exact, rtol=5e-3)
+
+
+# ------------------------------------------------------------------------------ errors
+def test_instability_is_a_simulation_error_not_garbage():
+    c = case.load("fig4_mercury")
+    model = pipette.build_model(c, segments=8)
+    model.opt.timestep *= 10  # far beyond 2 / omega_max, bypassing the builder's check
+    with pytest.raises(SimulationError, match="unstable"):
+        run.simulate(c, model=model)
+
+
+# ------------------------------------------------------------------------------ paper traces
+# (name, N, e_max bound): bounds from docs/MUJOCO.md's convergence table at that N, with ~30 % slack
+PAPER = [
+    ("fig4_empty", None, 0.02),
+    ("fig4_mercury", None, 0.02),
+    ("fig5_empty", None, 0.02),
+    ("fig5_mercury", None, 0.02),
+    ("fig6_empty", None, 0.02),
+    ("fig6_mercury", None, 0.02),
+]
+
+
+@pytest.mark.parametrize("name,segments,bound", PAPER)
+def test_paper_case_tracks_the_analytic_trace(name, segments, bound):
+    ref = _analytic(name)
+    tr = run.trace(case.load(name), segments=segments)
+    res = metrics.compare(ref, tr)
+    assert res["e_max"] < bound, res
+    assert tr.meta["tracking_error"] < 1e-3
