@@ -29,19 +29,19 @@ def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
-def _run(c: case.Case, ref, *, segments=None, timestep=None, repeat: int = 1) -> dict:
+def _run(c: case.Case, ref, *, segments=None, timestep=None, repeat: int = 1, linear=None) -> dict:
     if segments is not None or timestep is not None:
         c = c.replace(mujoco=dataclasses.replace(c.mujoco, segments=segments or c.mujoco.segments,
                                                  timestep_star=timestep))
     best, tr = math.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        tr = run.trace(c, progress=False)
+        tr = run.trace(c, progress=False, linear=linear)
         best = min(best, time.perf_counter() - t0)
     res = metrics.compare(ref, tr)
     return {"N": tr.meta["segments"], "dt": tr.meta["timestep_star"], "steps": tr.meta["steps"], "wall": best,
             "e_max": res["e_max"], "rms": res["rms"], "lag": res["lag_star"], "track": tr.meta["tracking_error"],
-            "calibration": tr.meta.get("calibration", "")}
+            "calibration": tr.meta.get("calibration", ""), "kinematics": tr.meta.get("kinematics", "")}
 
 
 def paper(repeat: int) -> None:
@@ -85,23 +85,25 @@ def convergence(ns: list[int]) -> None:
         orders = [_order(ns, errs[:, k]) for k in range(3)]
         for i, n in enumerate(ns):
             print(_row([tip, n] + sum(([f"{errs[i, k]:+.3e}", orders[k][i]] for k in range(3)), [])))
-    print("\nTip trace e_max against N (automatic dt) and against dt (N fixed)\n")
-    print(_row(["case", "N", "dt*", "steps", "wall [s]", "e_max", "order"]))
-    print(_row(["---"] * 7))
+    print("\nTip trace e_max against N (automatic dt) and against dt (N fixed), both kinematics\n")
+    print(_row(["case", "N", "dt*", "steps", "wall [s]", "e_max geometric", "order", "e_max linear", "order"]))
+    print(_row(["---"] * 9))
     for name in ("fig4_mercury", "fig5_mercury", "fig6_empty"):
         c = case.load(name)
         ref = analytic.trace(c)
-        rs = [_run(c, ref, segments=n) for n in ns]
-        orders = _order(ns, [r["e_max"] for r in rs])
-        for r, o in zip(rs, orders):
-            print(_row([name, r["N"], f"{r['dt']:.3g}", r["steps"], f"{r['wall']:.2f}", f"{r['e_max']:.3%}", o]),
-                  flush=True)
+        geo = [_run(c, ref, segments=n, linear=False) for n in ns]
+        lin = [_run(c, ref, segments=n, linear=True) for n in ns]
+        og, ol = _order(ns, [r["e_max"] for r in geo]), _order(ns, [r["e_max"] for r in lin])
+        for r, q, a, b in zip(geo, lin, og, ol):
+            print(_row([name, r["N"], f"{r['dt']:.3g}", r["steps"], f"{r['wall']:.2f}", f"{r['e_max']:.3%}", a,
+                        f"{q['e_max']:.3%}", b]), flush=True)
         n0 = pipette.segments_for(c)
         dt0 = pipette.timestep_for(c, n0)
         for div in (2, 4):
-            r = _run(c, ref, segments=n0, timestep=dt0 / div)
+            r = _run(c, ref, segments=n0, timestep=dt0 / div, linear=False)
+            q = _run(c, ref, segments=n0, timestep=dt0 / div, linear=True)
             print(_row([name, r["N"], f"{r['dt']:.3g} (dt_auto/{div})", r["steps"], f"{r['wall']:.2f}",
-                        f"{r['e_max']:.3%}", ""]), flush=True)
+                        f"{r['e_max']:.3%}", "", f"{q['e_max']:.3%}", ""]), flush=True)
 
 
 def designed() -> None:
@@ -134,7 +136,10 @@ def main() -> None:
     p.add_argument("--designed", action="store_true")
     p.add_argument("--segments", default="10,20,40,80", help="N list for --convergence")
     p.add_argument("--repeat", type=int, default=1, help="best-of wall time")
+    p.add_argument("--plain", action="store_true", help="use the plain chain (EI/h, clamp 2 EI/h), not the calibration")
     a = p.parse_args()
+    if a.plain:
+        pipette.calibration = lambda groups, segments, timestep: pipette.plain_calibration(groups, segments)
     if a.convergence:
         convergence([int(x) for x in a.segments.split(",")])
     elif a.designed:

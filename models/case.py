@@ -229,6 +229,8 @@ class Case:
     physical: Physical | None = None
     mujoco: MujocoSettings = MujocoSettings()
     source: str = ""
+    holder: "Holder | None" = None  # [holder]: the holder's lateral mode (models/holder.py); None = prescribed base
+    pulse: "Pulse | None" = None  # [pulse]: the piezo's axial pulse driving it (set whenever holder is)
 
     @property
     def is_physical(self) -> bool:
@@ -321,7 +323,7 @@ def _range_text(lo: float | None, lo_open: bool, hi: float | None) -> str:
 
 
 _PHYSICAL_TABLES = ("pipette", "fill", "medium", "membrane", "excitation")
-_ALL_TABLES = ("case", *_PHYSICAL_TABLES, "scaled", "output", "mujoco")
+_ALL_TABLES = ("case", *_PHYSICAL_TABLES, "scaled", "output", "mujoco", "holder", "pulse")
 
 
 def bundled_dir() -> pathlib.Path:
@@ -396,8 +398,12 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
             raise CaseError(f"{where}: mujoco.timestep: a scaled case has no seconds; use timestep_star [1/f0]")
         dt_star = dt_s * physical.frequency
     mj.done()
+    holder = pulse = None
+    if "holder" in data or "pulse" in data:
+        holder, pulse = _read_holder_pulse(data, groups, physical, where)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
-                mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where)
+                mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
+                holder=holder, pulse=pulse)
 
 
 def _read_physical(data: dict[str, Any], where: str) -> Physical:
@@ -557,3 +563,152 @@ def _read_samples(file: str | None, kind: str, where: str, base_dir: pathlib.Pat
     if t[0] < 0 or abs(w[0]) > 1e-12 * max(1.0, np.abs(w).max()):
         raise CaseError(f"{where}: excitation.file: the base must start at rest at the origin (t >= 0, first value 0)")
     return tuple(t.tolist()), tuple(w.tolist())
+
+
+# ======================================================================= holder and pulse (additive)
+# [holder] and [pulse] replace the prescribed base by the holder's lateral mode driven by the piezo's
+# axial pulse (models/holder.py, docs/HOLDER.md). Stored scaled: mass in rhoA L, time in 1/f0.
+PULSE_SHAPES = ("rectangular", "half_sine", "gaussian")
+HOLDER_MASS_KG = 1.0e-5  # default modal mass of the holder's lateral mode (docs/HOLDER.md)
+HOLDER_MASS_RATIO = 1.0e4  # its default for group-only cases (no kg): M_h / (rhoA L)
+HOLDER_COUPLING = 0.05  # default misalignment: lateral force = e x axial force
+PULSE_WIDTH_S = 10e-6  # default pulse width [s]; group-only cases: f0 x width = 0.06
+PULSE_REPETITION_HZ = 2.0  # the piezo's pulse train (paper)
+
+
+@dataclasses.dataclass(frozen=True)
+class Holder:
+    """The holder's lateral mode in model units (mass rhoA L, time 1/f0).
+
+    mass_ratio = M_h / (rhoA L); frequency_star = f_h / f0 (the DAMPED frequency: what a shoulder
+    measurement shows); decay_star = eps_h / f0; coupling e = lateral / axial force.
+    """
+
+    mass_ratio: float
+    frequency_star: float
+    decay_star: float
+    coupling: float
+    mass_kg: float | None = None
+
+    @property
+    def stiffness_star(self) -> float:
+        """k_h = M_h ((2 pi f_h)^2 + eps_h^2): damped frequency f_h at decay eps_h (model units)."""
+        return self.mass_ratio * ((2 * math.pi * self.frequency_star) ** 2 + self.decay_star**2)
+
+    @property
+    def damping_star(self) -> float:
+        """c_h = 2 M_h eps_h (model units)."""
+        return 2.0 * self.mass_ratio * self.decay_star
+
+
+@dataclasses.dataclass(frozen=True)
+class Pulse:
+    """One axial pulse of the train, scaled: width_star = f0 x width (0 = ideal impulse), starting at t* = 0.
+
+    Exactly one of amplitude_star (target post-pulse shoulder amplitude / a0 with a negligible
+    pipette) and peak_force_star (peak axial force in rhoA L^2 f0^2) is set.
+    """
+
+    shape: str
+    width_star: float
+    repetition_star: float  # f_rep / f0
+    amplitude_star: float | None = None
+    peak_force_star: float | None = None
+    peak_force_n: float | None = None  # the SI value given, if any
+
+
+def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, where: str) -> tuple[Holder, Pulse]:
+    h = _Table("holder", data.get("holder", {}), where)
+    rho_l = p.mass_per_length * p.length if p is not None else None
+    f0 = p.frequency if p is not None else None
+
+    def si_only(t: _Table, key: str, alt: str) -> None:
+        if p is None and t.has(key):
+            raise t._fail(key, f"a group-only case has no SI units; use {alt}")
+
+    for key, alt in (("mass", "mass_ratio"), ("frequency", "frequency_star"), ("decay_rate", "decay_star"),
+                     ("stiffness", "frequency_star"), ("damping", "decay_star")):
+        si_only(h, key, alt)
+    if h.has("mass") and h.has("mass_ratio"):
+        raise h._fail("mass", "give mass [kg] or mass_ratio [M_h / (rhoA L)], not both")
+    mass_kg = h.number("mass", None, lo=0.0, lo_open=True)
+    ratio = h.number("mass_ratio", None, lo=1e-3, hi=1e12)
+    if mass_kg is not None:
+        ratio = mass_kg / rho_l
+    elif ratio is None:
+        ratio = HOLDER_MASS_KG / rho_l if p is not None else HOLDER_MASS_RATIO
+    if not 1e-3 <= ratio <= 1e12:
+        raise h._fail("mass", f"{mass_kg:g} kg is {ratio:.3g} tip masses (accepted: 1e-3 to 1e12 x rhoA L = {rho_l:.3g} kg)")
+    m_si = ratio * rho_l if p is not None else None
+
+    for a, b in (("frequency", "stiffness"), ("frequency_star", "stiffness"), ("frequency", "frequency_star"),
+                 ("decay_rate", "damping"), ("decay_star", "damping"), ("decay_rate", "decay_star")):
+        if h.has(a) and h.has(b):
+            raise h._fail(a, f"give {a} or {b}, not both")
+    eps_si = h.number("decay_rate", None, lo=0.0)
+    c_si = h.number("damping", None, lo=0.0)
+    decay = h.number("decay_star", None, lo=0.0, hi=1e3)
+    if eps_si is not None:
+        decay = eps_si / f0
+    elif c_si is not None:
+        decay = c_si / (2 * m_si) / f0
+    elif decay is None:
+        decay = g.eta
+    f_si = h.number("frequency", None, lo=0.0, lo_open=True)
+    k_si = h.number("stiffness", None, lo=0.0, lo_open=True)
+    freq = h.number("frequency_star", None, lo=0.0, lo_open=True, hi=1e3)
+    if f_si is not None:
+        freq = f_si / f0
+    elif k_si is not None:
+        w2 = k_si / m_si / (2 * math.pi * f0) ** 2 - (decay / (2 * math.pi)) ** 2
+        if w2 <= 0:
+            raise h._fail("stiffness", f"{k_si:g} N/m is overdamped with this mass and damping (accepted: > "
+                                       f"{m_si * (decay * f0) ** 2:.4g} N/m, an oscillating holder)")
+        freq = math.sqrt(w2)
+    elif freq is None:
+        freq = 1.0
+    coupling = h.number("coupling", HOLDER_COUPLING, lo=0.0, lo_open=True, hi=1.0)
+    h.done()
+    holder = Holder(mass_ratio=ratio, frequency_star=freq, decay_star=decay, coupling=coupling, mass_kg=m_si)
+
+    u = _Table("pulse", data.get("pulse", {}), where)
+    for key, alt in (("width", "width_star"), ("peak_force", "amplitude_star"), ("amplitude", "amplitude_star"),
+                     ("repetition", "repetition_star")):
+        si_only(u, key, alt)
+        if u.has(key) and u.has(alt) and alt != "amplitude_star":
+            raise u._fail(key, f"give {key} or {alt}, not both")
+    shape = u.choice("shape", PULSE_SHAPES, "half_sine")
+    rep_si = u.number("repetition", None, lo=0.0, lo_open=True, hi=1e6)
+    rep = u.number("repetition_star", None, lo=0.0, lo_open=True, hi=1.0)
+    if rep_si is not None:
+        rep = rep_si / f0
+    elif rep is None:
+        rep = PULSE_REPETITION_HZ / (f0 or 6000.0)
+    w_si = u.number("width", None, lo=0.0)
+    width = u.number("width_star", None, lo=0.0)
+    if w_si is not None:
+        width = w_si * f0
+    elif width is None:
+        width = PULSE_WIDTH_S * (f0 or 6000.0)
+    if width * rep >= 1.0:
+        raise u._fail("width", f"the pulse (f0 x width = {width:g}) must be shorter than the repetition period "
+                               f"(accepted: < {1 / rep:g} in units of 1/f0)")
+    given = [k for k in ("peak_force", "amplitude", "amplitude_star") if u.has(k)]
+    if len(given) > 1:
+        raise u._fail(given[0], f"give one of peak_force [N] or amplitude (target), not {' and '.join(given)}")
+    f_peak = u.number("peak_force", None, lo=0.0, lo_open=True)
+    a_si = u.number("amplitude", None, lo=0.0, lo_open=True)
+    a_star = u.number("amplitude_star", None, lo=0.0, lo_open=True, hi=1e3)
+    u.done()
+    peak_star = None
+    if f_peak is not None:
+        if width == 0.0:
+            raise u._fail("peak_force", "an ideal impulse (width = 0) has no finite peak force; give amplitude instead")
+        peak_star = f_peak / (rho_l * p.length * f0**2)
+    elif a_si is not None:
+        a_star = a_si / p.amplitude
+    elif a_star is None:
+        a_star = 1.0
+    pulse = Pulse(shape=shape, width_star=width, repetition_star=rep, amplitude_star=None if peak_star else a_star,
+                  peak_force_star=peak_star, peak_force_n=f_peak)
+    return holder, pulse

@@ -30,6 +30,7 @@ inertia (which plain bending never feels) is chosen to give that d. docs/MUJOCO.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import mujoco
@@ -39,7 +40,10 @@ from icsi_pipette.errors import CaseError
 from icsi_pipette.models import units as units_mod
 from icsi_pipette.models.case import Case, Groups
 
-SEGMENTS = {"default": 24, "high": 48}  # N per fidelity (docs/MUJOCO.md, convergence table)
+SEGMENTS = {"default": 16, "high": 32}  # N per fidelity (docs/MUJOCO.md, section 6)
+# kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
+# "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
+KINEMATICS = {"default": "geometric", "high": "linear"}
 HOLDER_MASS = 1.0e4  # x the chain's mass: the chain's reaction barely disturbs the servo
 HOLDER_INERTIA = 1.0e-6  # tiny: the holder's inertia box (d ~ 2e-5) gets ~no fluid drag
 SERVO_OMEGA = 20.0  # rad per unit t*: critically damped holder servo on top of the feedforward
@@ -73,10 +77,12 @@ def plain_calibration(groups: Groups, segments: int) -> ChainCalibration:
     return ChainCalibration(length=h, mass=h.copy(), com=h / 2, inertia=h**3 / 12, stiffness=k)
 
 
+@functools.lru_cache(maxsize=64)
 def calibration(groups: Groups, segments: int, timestep: float) -> ChainCalibration:
     """The chain's lumped parameters: the one place to switch calibrations.
 
     models/calibration.py (spectrum calibration, its own module) when present, else the plain one.
+    Cached: a fit depends only on (groups, N, dt), and modes/trace/compare ask for the same one.
     """
     try:
         from icsi_pipette.models import calibration as spectral
@@ -269,7 +275,9 @@ def build_spec(case: Case, *, segments: int | None = None, design: Design | None
         b.explicitinertial = True
         b.mass = float(cal.mass[i])
         b.ipos = [float(cal.com[i]), 0, 0]
-        d = float(cal.mass[i]) / 2.0  # drag diameter: 3 pi mu d = c m with mu = 2 c / (3 pi)
+        # drag diameter: 3 pi mu d = c m with mu = 2 c / (3 pi); clipped to what a box can reach
+        ell = math.sqrt(12 * float(cal.inertia[i]) / float(cal.mass[i]))
+        d = min(max(float(cal.mass[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
         b.inertia = [axial_inertia_for(float(cal.mass[i]), float(cal.inertia[i]), d),
                      float(cal.inertia[i]), float(cal.inertia[i])]
         b.add_joint(name=f"hinge_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],

@@ -9,7 +9,9 @@ Model units are the paper's scaled units:
 so in the model EI = lam, the fluid damping per length c = kappa, the axial follower force T = zeta
 and the tip spring k_L = lam phi. Displacements are geometric: the model base moves by a0/L per
 unit w* (the paper's 12 um / 1.1 mm = 0.0109), so rotations are the true ones and the chain's
-geometric nonlinearity stays realistic; traces are divided by a0/L.
+geometric nonlinearity stays realistic; traces are divided by a0/L. The `high` fidelity uses
+"linear" kinematics instead (a0/L x LINEAR_SCALE per unit w*): the same chain, reproducing the
+linear PDE; the difference between the two is the physical large-rotation effect (docs/MUJOCO.md).
 
 Group-only cases ([scaled]) have no SI values; they use the paper's nominal geometry
 (L = 1.1 mm, Do = 10 um, Di = 8 um, a0 = 12 um) for the radii drawn and the amplitude only;
@@ -61,7 +63,18 @@ class ChainConstants:
     tip_spring: float  # k_L = lam phi (0 unless tip = spring)
 
 
-def units(case: Case) -> ModelUnits:
+LINEAR_SCALE = 1e-2  # "linear" kinematics: displacements x 0.01, the chain's nonlinearity x 1e-4
+
+
+def units(case: Case, *, linear: bool = False) -> ModelUnits:
+    """The case's model units. linear=True shrinks the model displacement per unit w* by
+    LINEAR_SCALE, so the geometrically exact chain reproduces the linear PDE (the contract): at the
+    true a0/L the chain's large-rotation effects are ~0.7 % over 6 undamped periods (docs/MUJOCO.md)."""
+    u = _units(case)
+    return dataclasses.replace(u, amplitude=u.amplitude * LINEAR_SCALE) if linear else u
+
+
+def _units(case: Case) -> ModelUnits:
     p = case.physical
     if p is None:
         return ModelUnits(amplitude=NOMINAL_AMPLITUDE / NOMINAL_LENGTH,

@@ -88,9 +88,15 @@ def _show_progress(steps: int, progress: bool | None) -> bool:
 
 
 def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
-             model: mujoco.MjModel | None = None, progress: bool | None = None) -> Run:
-    """Drive the holder through the case's base history and record the stations (x* in [0, 1])."""
+             model: mujoco.MjModel | None = None, progress: bool | None = None, linear: bool | None = None) -> Run:
+    """Drive the holder through the case's base history and record the stations (x* in [0, 1]).
+
+    linear: displacements shrunk by units.LINEAR_SCALE (the linear PDE) or the true a0/L
+    (geometric); None = pipette.KINEMATICS of the case's fidelity.
+    """
     t0 = time.perf_counter()
+    if linear is None:
+        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
     stations = np.asarray(stations, dtype=float)
     if np.any((stations < 0) | (stations > 1)):
         raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
@@ -101,7 +107,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         model = pipette.build_model(case, design=des)
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # we read the state, not sensors
     dt = float(model.opt.timestep)
-    amp = units.units(case).amplitude
+    amp = units.units(case, linear=linear).amplitude
     mass_b, omega_s = drive.drive_parameters(model)
     t_out = case.time_grid()
     steps = int(math.ceil(t_out[-1] / dt - 1e-9))
@@ -167,14 +173,16 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
                               f"(limit {TRACKING_LIMIT:g} a0); the drive cannot follow this base motion at dt = {dt:g}")
     meta = {"segments": len(_layout(model)[1]), "timestep_star": dt, "calibration": cal_name, "steps": steps,
             "tracking_error": track, "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
+            "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
-    return Run(t_star=t_out, stations=stations, w_star=w_model / units.units(case).amplitude,
+    return Run(t_star=t_out, stations=stations, w_star=w_model / amp,
                base_star=base_model / amp, meta=meta)
 
 
-def trace(case: Case, *, station: float = 1.0, segments: int | None = None, progress: bool | None = None) -> Trace:
+def trace(case: Case, *, station: float = 1.0, segments: int | None = None, progress: bool | None = None,
+          linear: bool | None = None) -> Trace:
     """Absolute lateral deflection w*(station, t*) on case.time_grid() from the MuJoCo chain."""
-    run = simulate(case, stations=(station,), segments=segments, progress=progress)
+    run = simulate(case, stations=(station,), segments=segments, progress=progress, linear=linear)
     return Trace(method="mujoco", station=station, t_star=run.t_star, w_star=run.w_star[:, 0],
                  base_star=run.base_star, meta=run.meta)
 
@@ -208,14 +216,23 @@ def linearise(model: mujoco.MjModel, *, eps: float = 1e-6) -> tuple[np.ndarray, 
     return a_q, a_v
 
 
+def _euler_equivalent(omega: float, drag: float, dt: float) -> tuple[float, float]:
+    """The continuous mode (omega_n, kappa_n) whose exact roots exp(s dt) are the roots of
+    semi-implicit Euler's modal map z^2 - (2 - c dt - w^2 dt^2) z + (1 - c dt) for a model mode
+    (w, c): s_1 s_2 = omega_n^2, -(s_1 + s_2) = kappa_n, s = ln z / dt (either root pair)."""
+    z = np.roots([1.0, -(2.0 - drag * dt - omega**2 * dt**2), 1.0 - drag * dt]).astype(complex)
+    s = np.log(z) / dt
+    return float(np.sqrt(np.abs(s[0] * s[1]))), float(-np.real(s[0] + s[1]))
+
+
 def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete: bool = True) -> list[Mode]:
     """Natural frequencies of the linearised MuJoCo chain (holder held), lowest first.
 
     omega_n from the undamped part dqacc/dq (eigenvalues -omega^2; past a flutter point |omega|);
     drag per mode from the left/right eigenvectors, c_n = y^H (-dqacc/dv) x / y^H x (= the engine's
     c for every mode when the drag is mass-proportional). discrete=True (default) reports what the
-    Euler run shows: the symplectic-Euler frequency (2/dt) arcsin(omega dt/2) and the decay
-    -ln(1 - c_n dt)/dt (the per-step modal factor), damping ratio = decay / (2 omega).
+    Euler run shows: the continuous mode whose exact roots are the roots of the Euler step of
+    (omega_n, c_n) (`_euler_equivalent`); damping ratio = kappa_n / (2 omega_n).
     """
     model = locked_model(case, segments=segments)
     dt = float(model.opt.timestep)
@@ -233,8 +250,7 @@ def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete:
         c = float(np.real((y.conj() @ (-a_v) @ x) / (y.conj() @ x)))
         w = float(np.abs(omega[i]))
         if discrete:
-            w = 2.0 / dt * math.asin(min(w * dt / 2.0, 1.0))
-            c = -math.log1p(-c * dt) / dt if c * dt < 1 else math.inf
+            w, c = _euler_equivalent(w, c, dt)
         out.append(Mode(n=n, omega=w, damping_ratio=c / (2 * w)))
     return out
 

@@ -140,7 +140,7 @@ BAD = [
     ({"output": {"periods": 0}}, "output.periods"),
     ({"mujoco": {"segments": 1}}, "mujoco.segments"),
     ({"mujoco": {"timestep": -1e-8}}, "mujoco.timestep"),
-    ({"holder": {"mass": 1.0}}, "[holder]"),
+    ({"actuator": {"mass": 1.0}}, "[actuator]"),  # [holder] became a table (docs/HOLDER.md)
 ]
 
 

@@ -191,3 +191,15 @@ def test_timestep_above_the_stable_limit_is_rejected():
     auto = pipette.build_model(ok).opt.timestep
     limit = pipette.stable_limit(pipette.highest_frequency(pipette.plain_calibration(ok.groups, 10), ok.groups), 0.0)
     assert auto <= pipette.STABILITY_MARGIN * limit * (1 + 1e-12)
+
+
+def test_dm_control_physics_reads_the_model_by_name():
+    # dm_control suite style: results read by name, never by index
+    from dm_control import mujoco as dm_mujoco
+
+    physics = dm_mujoco.Physics.from_xml_string(pipette.build_spec(case.load("fig6_empty"), segments=5).to_xml())
+    physics.named.data.qpos["base_slide"] = 0.01
+    physics.forward()
+    assert physics.named.data.site_xpos["tip"][1] == pytest.approx(0.01)
+    assert physics.named.data.sensordata["tip_pos"][1] == pytest.approx(0.01)
+    assert physics.named.model.actuator_gainprm["drive"][0] == pipette.HOLDER_MASS

@@ -74,13 +74,13 @@ def test_tip_station_matches_the_engine_sensor():
     from icsi_pipette.sim import drive
 
     ctrl[0, :, model.actuator("drive").id] = drive.controls(c.base, timestep=model.opt.timestep, steps=ctrl.shape[1],
-                                                            amplitude=0.012 / 1.1, servo_omega=pipette.SERVO_OMEGA)
+                                                            amplitude=r.meta["model_amplitude"], servo_omega=pipette.SERVO_OMEGA)
     state0 = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
     mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     states, _ = rollout.rollout(model, data, state0, ctrl)
     mujoco.mj_setState(model, data, states[0, -1], mujoco.mjtState.mjSTATE_FULLPHYSICS)
     mujoco.mj_forward(model, data)
-    y_tip = data.sensor("tip_pos").data[1] / (0.012 / 1.1)
+    y_tip = data.sensor("tip_pos").data[1] / r.meta["model_amplitude"]
     assert y_tip == pytest.approx(r.w_star[-1, 1], rel=1e-9)
 
 
@@ -109,8 +109,8 @@ def _decay(kappa: float) -> tuple[float, float]:
 
 def test_drag_alone_gives_the_modal_damping_ratio():
     # Distributed drag c on absolute velocity damps every mode with zeta_n = c / (2 rhoA omega_n)
-    # (mass-proportional). Tolerance 0.5 %: the N = 12 chain's omega_1 is 0.3 % low, the decay
-    # itself is exact (Euler-corrected drag), nonlinearity at 1e-4 rad is ~1e-8.
+    # (mass-proportional). Tolerance 0.5 % (the plain N = 12 chain's omega_1 is 0.3 % low; the
+    # calibrated one matches it, measured 4e-8); the decay itself is exact (Euler-corrected drag).
     kappa = 1.0
     omega_exact = analytic.modes(_scaled({"lambda": 0.47, "kappa": kappa}), count=1)[0].omega
     ratio, omega = _decay(kappa)
@@ -132,6 +132,7 @@ def test_pinned_tip_does_not_move():
 @pytest.mark.parametrize("tip", ["free", "spring", "pinned"])
 def test_first_three_frequencies_at_default_segments(tip):
     # issue 3: linearised MuJoCo frequencies within 0.5 % of the analytic ones at the default N
+    # (measured ~1e-10 with the spectrum calibration: the Euler-equivalent modes are matched exactly)
     extra = {"free": {}, "spring": {"phi": 32.6, "zeta": 1.2}, "pinned": {"zeta": 1.2}}[tip]
     c = _scaled({"lambda": 5.38, "kappa": 64.4, "tip": tip, **extra})
     exact = [m.omega for m in analytic.modes(c, count=3)]
@@ -140,7 +141,8 @@ def test_first_three_frequencies_at_default_segments(tip):
 
 
 # ------------------------------------------------------------------------------ errors
-def test_instability_is_a_simulation_error_not_garbage():
+def test_instability_is_a_simulation_error_not_garbage(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to ./MUJOCO_LOG.TXT
     c = case.load("fig4_mercury")
     model = pipette.build_model(c, segments=8)
     model.opt.timestep *= 10  # far beyond 2 / omega_max, bypassing the builder's check
@@ -149,21 +151,56 @@ def test_instability_is_a_simulation_error_not_garbage():
 
 
 # ------------------------------------------------------------------------------ paper traces
-# (name, N, e_max bound): bounds from docs/MUJOCO.md's convergence table at that N, with ~30 % slack
+# Default fidelity (N = 16, calibrated, true amplitude): docs/MUJOCO.md section 6 measured e_max
+# 0.26 / 0.77-0.85 / 0.05 / 0.25 / 0.13 / 0.68 %; bounds ~1.5x that (the issue's limit is 2 %).
 PAPER = [
-    ("fig4_empty", None, 0.02),
-    ("fig4_mercury", None, 0.02),
-    ("fig5_empty", None, 0.02),
-    ("fig5_mercury", None, 0.02),
-    ("fig6_empty", None, 0.02),
-    ("fig6_mercury", None, 0.02),
+    ("fig4_empty", 0.005),
+    ("fig4_mercury", 0.013),
+    ("fig5_empty", 0.002),
+    ("fig5_mercury", 0.005),
+    ("fig6_empty", 0.003),
+    ("fig6_mercury", 0.010),
 ]
 
 
-@pytest.mark.parametrize("name,segments,bound", PAPER)
-def test_paper_case_tracks_the_analytic_trace(name, segments, bound):
+@pytest.mark.parametrize("name,bound", PAPER)
+def test_paper_case_tracks_the_analytic_trace(name, bound):
     ref = _analytic(name)
-    tr = run.trace(case.load(name), segments=segments)
+    tr = run.trace(case.load(name))
     res = metrics.compare(ref, tr)
     assert res["e_max"] < bound, res
     assert tr.meta["tracking_error"] < 1e-3
+
+
+@pytest.mark.parametrize("name", ["fig4_mercury", "fig6_mercury"])
+def test_high_fidelity_meets_half_a_percent(name):
+    # high = N 32 + linear kinematics: measured 0.04-0.05 % (fig4_mercury), 0.27 % (fig6_mercury)
+    c = case.load(name)
+    tr = run.trace(c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity="high")))
+    assert tr.meta["kinematics"] == "linear" and tr.meta["segments"] == pipette.SEGMENTS["high"]
+    assert metrics.compare(_analytic(name), tr)["e_max"] < 5e-3
+
+
+def test_linear_kinematics_removes_the_large_rotation_error():
+    # The true a0/L adds the chain's large-rotation effects (amplitude^2: x3 amplitude -> ~x9
+    # difference); with linear kinematics the same chain converges to the linear PDE.
+    c = case.load("fig4_mercury")
+    ref = _analytic("fig4_mercury")
+    geo = metrics.compare(ref, run.trace(c, segments=24, linear=False))["e_max"]
+    lin = metrics.compare(ref, run.trace(c, segments=24, linear=True))["e_max"]
+    assert lin < 0.3 * geo  # measured 0.09 % vs 0.75 %
+
+
+def test_cli_compare_prints_metrics_and_writes_the_overlay(tmp_path, capsys):
+    import json
+
+    from icsi_pipette import cli
+
+    png = tmp_path / "overlay.png"
+    assert cli.main(["compare", "fig5_mercury", "--out", str(png)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    for key in ("e_max", "rms", "peak_diff", "lag_star", "tracking_error", "segments", "timestep_star", "steps",
+                "wall_s"):
+        assert key in report
+    assert report["e_max"] < 0.005 and report["segments"] == pipette.SEGMENTS["default"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

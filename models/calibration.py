@@ -1,0 +1,430 @@
+"""Spectral calibration of the MuJoCo chain: N hinged rigid segments that reproduce the beam's modes.
+
+A chain of N uniform rigid segments with hinge stiffness EI/h (clamp 2 EI/h) has frequencies that
+converge as O(N^-2) with a constant growing like n^2: its higher modes drift in phase, and on the
+undamped mercury case that needs N ~ 120. The tip trace of the linear system is fixed by its modes:
+
+    tip / base in the Laplace domain:  H(mu) = sum_n P_n omega_n^2 / (mu + omega_n^2),  mu = s^2 + kappa s
+
+(omega_n the clamped-base frequencies, P_n the tip participation = residue / omega_n^2, H(0) = sum P_n
+the static tip gain). `calibrate` keeps the segments uniform rods (mass = length, rotary inertia
+m h^2/12: the in-engine drag stays exactly c x mass) and solves for the N hinge stiffnesses so that
+
+- the chain's first m frequencies equal the beam's exactly (Newton on d omega_n^2 / d k_i =
+  k-weighted left x right eigenvector products, minimum-norm steps towards the plain stiffness), and
+- for a spring tip, the static tip gain H(0) equals the beam's (else the quasi-static compliance and
+  with it every P_n drifts),
+
+where "the beam's" frequencies are pre-warped for MuJoCo's semi-implicit Euler at the given dt: with
+the explicit, mass-proportional drag kappa_m the discrete modal map has the characteristic polynomial
+z^2 - (2 - kappa_m dt - W^2 dt^2) z + (1 - kappa_m dt); kappa_m = (1 - e^{-kappa dt}) / dt and
+
+    W_n^2 = (2 - kappa_m dt - 2 e^{-kappa dt / 2} cos(omega_dn dt)) / dt^2      (cosh if overdamped)
+
+make its roots exactly exp(s_n dt) of the continuous modes s_n = -kappa/2 +- i omega_dn. The exact
+spectrum comes from the 4x4 boundary-condition determinant in the bounded basis e^{-ax}, e^{a(x-1)},
+cos bx, sin bx (no cancellation at large k). docs/CALIBRATION.md has the derivations and the
+measured error/cost frontier. Pure numpy/scipy: no MuJoCo needed here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import brentq
+
+from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.models.case import Groups
+
+METHODS = ("spectrum", "plain")
+MATCH_FRACTION = {"free": 0.75, "spring": 0.7, "pinned": 0.7}  # m = floor(f N) matched: measured optimum (docs/CALIBRATION.md)
+FIDELITY = {"default": 12, "high": 24}  # segments meeting e_max <= 2 % / 0.5 % (docs/CALIBRATION.md)
+_U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
+
+
+# ------------------------------------------------------------------------------ result
+@dataclasses.dataclass(frozen=True)
+class ChainCalibration:
+    """Per-segment parameters of the chain in model units (length L = 1, time 1/f0, mass rhoA L).
+
+    segment_length, segment_mass, segment_com (COM distance from the proximal hinge),
+    segment_inertia (lateral, about the COM), axial_inertia (sets MuJoCo's inertia-box drag size),
+    joint_stiffness (hinge_i, hinge_0 = clamp): each (N,). viscosity: the opt.viscosity giving the
+    drag c = kappa_model per unit mass with density 0 (inertia-box model). kappa_model: the Euler-
+    corrected drag (1 - e^{-kappa dt}) / dt (kappa if timestep is None). timestep: the dt the
+    calibration is pre-warped for (None: continuous-time spectrum). integrator: the MuJoCo
+    integrator the pre-warp assumes. stable_timestep: the Euler stability limit of this chain.
+    target_omega: (m,) exact beam frequencies matched; model_omega: (m,) the chain's continuous
+    frequencies (pre-warped targets); participation_beam / participation_chain: (m,) tip
+    participations P_n (diagnostic). matched: m. residual: max relative constraint error.
+    """
+
+    segment_length: np.ndarray
+    segment_mass: np.ndarray
+    segment_com: np.ndarray
+    segment_inertia: np.ndarray
+    axial_inertia: np.ndarray
+    joint_stiffness: np.ndarray
+    viscosity: float
+    kappa_model: float
+    timestep: float | None
+    integrator: str
+    stable_timestep: float
+    target_omega: np.ndarray
+    model_omega: np.ndarray
+    participation_beam: np.ndarray
+    participation_chain: np.ndarray
+    static_gain: tuple[float, float]  # (beam, chain) tip / base at zero frequency
+    matched: int
+    residual: float
+    method: str
+    notes: str = ""
+
+    @property
+    def segments(self) -> int:
+        return len(self.segment_length)
+
+    @property
+    def source(self) -> str:  # the name models/pipette.py shows in Trace.meta
+        return f"{self.method}(m={self.matched})" if self.method == "spectrum" else self.method
+
+
+# ------------------------------------------------------------------------------ exact beam
+def _bc_matrix(mu: float, g: Groups) -> tuple[np.ndarray, np.ndarray]:
+    """4x4 boundary rows of lam X'''' + zeta X'' + mu X = 0 on the bounded basis
+    (e^{-ax}, e^{a(x-1)}, cos bx, sin bx), rows X(0), X'(0), X''(1), tip; and the row X(1) (4,)."""
+    lam, zeta = g.lam, g.zeta
+    disc = math.sqrt(zeta * zeta - 4.0 * lam * mu)
+    a = math.sqrt(max(-zeta + disc, 0.0) / (2.0 * lam))
+    b = math.sqrt((zeta + disc) / (2.0 * lam))
+
+    def row(x: float, d: int) -> np.ndarray:
+        e1, e2 = math.exp(-a * x), math.exp(a * (x - 1.0))
+        c, s = math.cos(b * x), math.sin(b * x)
+        trig_c = (c, -b * s, -b * b * c, b**3 * s)[d]
+        trig_s = (s, b * c, -b * b * s, -b**3 * c)[d]
+        return np.array([(-a) ** d * e1, a**d * e2, trig_c, trig_s])
+
+    tip = {"free": row(1.0, 3), "spring": row(1.0, 3) - g.phi * row(1.0, 0), "pinned": row(1.0, 0)}[g.tip]
+    return np.array([row(0.0, 0), row(0.0, 1), row(1.0, 2), tip]), row(1.0, 0)
+
+
+def beam_transfer(mu: float, g: Groups) -> float:
+    """Tip / base H(mu) of the beam (mu = s^2 + kappa s, real, mu < 0 between resonances)."""
+    a, r1 = _bc_matrix(mu, g)
+    return float(r1 @ np.linalg.solve(a, np.array([1.0, 0.0, 0.0, 0.0])))
+
+
+def beam_static_gain(g: Groups) -> float:
+    """H(0): tip deflection per unit static base offset (1 free, 0 pinned, 3/(3 + phi) spring, zeta = 0)."""
+    if g.tip == "free":
+        return 1.0
+    if g.tip == "pinned":
+        return 0.0
+    beta = math.sqrt(g.zeta / g.lam)
+
+    def rows(x: float) -> np.ndarray:  # basis 1, x, and cos/sin(beta x) (zeta > 0) or x^2, x^3
+        if beta > 0:
+            c, s = math.cos(beta * x), math.sin(beta * x)
+            return np.array([[1, x, c, s], [0, 1, -beta * s, beta * c],
+                             [0, 0, -beta**2 * c, -beta**2 * s], [0, 0, beta**3 * s, -beta**3 * c]])
+        return np.array([[1, x, x * x, x**3], [0, 1, 2 * x, 3 * x * x], [0, 0, 2, 6 * x], [0, 0, 0, 6]], float)
+
+    r0, r1 = rows(0.0), rows(1.0)
+    a = np.array([r0[0], r0[1], r1[2], r1[3] - g.phi * r1[0]])
+    return float(r1[0] @ np.linalg.solve(a, np.array([1.0, 0.0, 0.0, 0.0])))
+
+
+@functools.lru_cache(maxsize=128)
+def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The beam's first `count` clamped-base frequencies omega_n (undamped part; damping kappa only
+    shifts s) and tip participations P_n (for pinned: zeros). Returns two (count,) arrays.
+
+    Raises PipetteError when zeta is beyond the flutter/buckling load (fewer real roots)."""
+    def det(om: float) -> float:
+        return float(np.linalg.det(_bc_matrix(-om * om, g)[0]))
+
+    k = np.arange(0.05, (count + 2.5) * math.pi, 0.02)  # wavenumbers; roots ~ pi apart
+    oms = math.sqrt(g.lam) * k**2
+    d = np.array([det(o) for o in oms])
+    idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
+    # the n-th root lies below (n + 1/4) pi for every tip (free (n - 1/2) pi ... pinned (n + 1/4) pi);
+    # past flutter modes 1 and 2 leave the real axis and the count below (count + 0.35) pi falls short
+    idx = idx[k[idx] < (count + 0.35) * math.pi]
+    if len(idx) < count:
+        raise PipetteError(f"zeta = {g.zeta:g}: the beam has fewer than {count} real modes (beyond the "
+                           f"flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
+    om = np.array([brentq(det, oms[i], oms[i + 1], xtol=1e-15, rtol=1e-15) for i in idx[:count]])
+    p = np.zeros(count)
+    if g.tip != "pinned":
+        for n, o in enumerate(om):  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
+            mu0, dm = -o * o, 1e-5 * o * o
+            d_inv = (1 / beam_transfer(mu0 + dm, g) - 1 / beam_transfer(mu0 - dm, g)) / (2 * dm)
+            p[n] = 1.0 / d_inv / (o * o)
+    om.setflags(write=False)
+    p.setflags(write=False)
+    return om, p
+
+
+# ------------------------------------------------------------------------------ linear chain
+@dataclasses.dataclass(frozen=True)
+class LinearChain:
+    """The chain linearised about the straight state in relative hinge angles q (N,), base clamped:
+
+    M q'' + kappa (M q' + m_b x_b') + K q = -m_b x_b'' - k_b x_b,  tip = x_b + tip_row . q
+    (pinned: q constrained to tip_row . q = 0 via the basis `null` (N, N-1)). All (N, N) or (N,).
+    """
+
+    mass: np.ndarray
+    stiffness: np.ndarray  # includes tip spring and follower load (non-symmetric)
+    m_b: np.ndarray
+    k_b: np.ndarray
+    tip_row: np.ndarray
+    null: np.ndarray | None
+
+
+def linear_chain(g: Groups, length: np.ndarray, stiffness: np.ndarray, *, mass: np.ndarray | None = None,
+                 com: np.ndarray | None = None, inertia: np.ndarray | None = None) -> LinearChain:
+    """Matrices of the chain (defaults: uniform rods, mass = length, com = length/2, I = m h^2/12)."""
+    h = np.asarray(length, float)
+    n = len(h)
+    m = h.copy() if mass is None else np.asarray(mass, float)
+    c = h / 2 if com is None else np.asarray(com, float)
+    inert = m * h**2 / 12 if inertia is None else np.asarray(inertia, float)
+    s = np.concatenate([[0.0], np.cumsum(h)[:-1]])  # hinge positions
+    low = np.tril(np.ones((n, n)))
+    a = ((s + c)[:, None] - s[None, :]) * low  # d y_com_i / d q_j
+    mm = a.T @ (m[:, None] * a) + low.T @ (inert[:, None] * low)
+    m_b = a.T @ m
+    tip_row = h.sum() - s
+    kk = np.diag(np.asarray(stiffness, float))
+    k_b = np.zeros(n)
+    if g.tip == "spring":
+        k_tip = g.lam * g.phi
+        kk = kk + k_tip * np.outer(tip_row, tip_row)
+        k_b = k_tip * tip_row
+    if g.zeta:
+        # follower load -zeta t_tip: generalized force Q_j = zeta sum_{i>=j} h_i (alpha_i - alpha_tip)
+        kk = kk + g.zeta * np.triu(s[None, :] - s[:, None], 1)
+    null = None
+    if g.tip == "pinned":
+        null = sla.null_space(tip_row[None, :])
+    return LinearChain(mass=mm, stiffness=kk, m_b=m_b, k_b=k_b, tip_row=tip_row, null=null)
+
+
+def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """omega^2 (r,), left and right eigenvectors in q (N, r) and the norms l^T M r (r,), sorted."""
+    kk = ch.stiffness if extra is None else ch.stiffness + extra
+    mm = ch.mass
+    z = ch.null
+    if z is not None:
+        kk, mm = z.T @ kk @ z, z.T @ mm @ z
+    if np.array_equal(kk, kk.T):
+        w2, vr = sla.eigh(kk, mm)
+        vl = vr
+    else:
+        w2, vl, vr = sla.eig(kk, mm, left=True, right=True)
+        if np.abs(w2.imag).max() > 1e-9 * np.abs(w2).max():
+            raise PipetteError("the calibrated chain has complex modes (flutter); accepted: a smaller zeta")
+        order = np.argsort(w2.real)
+        w2, vl, vr = w2.real[order], vl[:, order].real, vr[:, order].real
+    nrm = np.einsum("in,ij,jn->n", vl, mm, vr)
+    if z is not None:
+        vl, vr = z @ vl, z @ vr
+    return w2, vl, vr, nrm
+
+
+def chain_modes(ch: LinearChain) -> tuple[np.ndarray, np.ndarray]:
+    """The chain's frequencies omega_n (r,) and tip participations P_n (r,) (zeros for pinned)."""
+    w2, vl, vr, nrm = _eig(ch)
+    if ch.null is not None:
+        return np.sqrt(w2), np.zeros(len(w2))
+    g_tip = ch.tip_row @ vr
+    f1 = (vl.T @ ch.m_b) / nrm
+    f0 = (vl.T @ ch.k_b) / nrm
+    return np.sqrt(w2), g_tip * (w2 * f1 - f0) / w2
+
+
+def chain_static_gain(ch: LinearChain) -> float:
+    if ch.null is not None:
+        return 0.0
+    return float(1.0 - ch.tip_row @ np.linalg.solve(ch.stiffness, ch.k_b))
+
+
+# ------------------------------------------------------------------------------ time step
+def euler_drag(kappa: float, dt: float | None) -> float:
+    """kappa_m with 1 - kappa_m dt = exp(-kappa dt) (explicit Euler drag decays exactly per step)."""
+    if dt is None or kappa == 0.0:
+        return float(kappa)
+    return float(-math.expm1(-kappa * dt) / dt)
+
+
+def prewarp(omega: np.ndarray, kappa: float, dt: float | None) -> np.ndarray:
+    """Continuous model frequencies W (same shape) whose semi-implicit Euler roots (explicit drag
+    euler_drag(kappa, dt)) equal exp(s dt) of the exact modes s = -kappa/2 +- sqrt(kappa^2/4 - omega^2)."""
+    omega = np.asarray(omega, float)
+    if dt is None:
+        return omega.copy()
+    km = euler_drag(kappa, dt)
+    disc = omega**2 - kappa**2 / 4
+    wd = np.sqrt(np.abs(disc))
+    c = np.where(disc >= 0, np.cos(wd * dt), np.cosh(wd * dt))
+    w2 = (2.0 - km * dt - 2.0 * math.exp(-kappa * dt / 2) * c) / dt**2
+    return np.sqrt(w2)
+
+
+def euler_roots(omega: float, kappa_m: float, dt: float) -> np.ndarray:
+    """The two roots (complex) of semi-implicit Euler's modal map for frequency omega, drag kappa_m."""
+    return np.roots([1.0, -(2.0 - kappa_m * dt - omega**2 * dt**2), 1.0 - kappa_m * dt])
+
+
+def stable_timestep(omega_max: float, kappa_m: float) -> float:
+    """Largest dt with omega_max^2 dt^2 + 2 kappa_m dt < 4 (both Euler roots inside the unit circle)."""
+    return float((-kappa_m + math.sqrt(kappa_m**2 + 4 * omega_max**2)) / omega_max**2)
+
+
+# ------------------------------------------------------------------------------ calibration
+def plain_stiffness(g: Groups, length: np.ndarray) -> np.ndarray:
+    """EI over the distance between segment centres; the clamp 2 EI / h_0 (O(N^-2) frequencies)."""
+    h = np.asarray(length, float)
+    k = np.empty(len(h))
+    k[0] = 2.0 * g.lam / h[0]
+    k[1:] = 2.0 * g.lam / (h[:-1] + h[1:])
+    return k
+
+
+def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float | None,
+                     iters: int = 60, tol: float = 1e-12) -> tuple[np.ndarray, float]:
+    """Newton with minimum-norm steps in log k (towards the plain stiffness) on the constraints
+    omega_n(chain) = target_n (n < m) and, if `static` is given, H_chain(0) = static."""
+    n, m = len(h), len(target)
+    x0 = np.log(plain_stiffness(g, h))
+    x = x0.copy()
+    base = linear_chain(g, h, np.zeros(n))
+    err = np.inf
+    for _ in range(iters):
+        k = np.exp(x)
+        w2, vl, vr, nrm = _eig(base, np.diag(k))
+        if np.any(w2[:m] <= 0):
+            raise PipetteError("calibration: a chain mode went unstable (omega^2 <= 0)")
+        c = [0.5 * np.log(w2[:m] / target**2)]
+        jac = [0.5 * k[None, :] * (vl[:, :m] * vr[:, :m]).T / (nrm[:m, None] * w2[:m, None])]
+        if static is not None:
+            kk = base.stiffness + np.diag(k)
+            u, v = np.linalg.solve(kk.T, base.tip_row), np.linalg.solve(kk, base.k_b)
+            c.append([(1.0 - base.tip_row @ v - static) / static])
+            jac.append((k * u * v / static)[None, :])
+        c, jm = np.concatenate(c), np.vstack(jac)
+        err = float(np.abs(c).max())
+        if err < tol:
+            break
+        y = np.linalg.lstsq(jm @ jm.T, jm @ (x - x0) - c, rcond=None)[0]
+        dx = x0 + jm.T @ y - x
+        big = np.abs(dx).max()
+        x = x + (dx * (0.5 / big) if big > 0.5 else dx)
+    return np.exp(x), err
+
+
+def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, method: str = "spectrum",
+              modes: int | None = None, static: bool = True, tolerance: float = 1e-9) -> ChainCalibration:
+    """Chain parameters for `groups` with `segments` uniform rods.
+
+    timestep: the MuJoCo Euler dt (units of 1/f0) to pre-warp for; None = match the continuous
+    spectrum. method: "spectrum" (match the first `modes` frequencies, default floor(f N) with f = MATCH_FRACTION[tip], plus the
+    static tip gain for a spring tip) or "plain" (EI/h, clamp 2 EI/h). If Newton cannot reach
+    `tolerance` with m modes it retries with m - 1 (noted in `notes`).
+    Raises CaseError for bad arguments, PipetteError beyond flutter/buckling.
+    """
+    if method not in METHODS:
+        raise CaseError(f"calibration method {method!r}: accepted: {', '.join(METHODS)}")
+    if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or not 2 <= segments <= 2000:
+        raise CaseError(f"segments {segments!r}: accepted: a whole number from 2 to 2000")
+    if timestep is not None and not (math.isfinite(timestep) and timestep > 0):
+        raise CaseError(f"timestep {timestep!r}: accepted: a positive number (units of 1/f0) or None")
+    n = int(segments)
+    h = np.full(n, 1.0 / n)
+    n_modes = n - 1 if groups.tip == "pinned" else n
+    m = 0 if method == "plain" else (modes if modes is not None else max(1, int(MATCH_FRACTION[groups.tip] * n)))
+    if not 0 <= m <= n_modes:
+        raise CaseError(f"modes {m}: accepted: 0 to {n_modes} for N = {n} ({groups.tip} tip)")
+    km = euler_drag(groups.kappa, timestep)
+    notes = []
+    g_static = beam_static_gain(groups)
+    want_static = static and groups.tip == "spring" and method == "spectrum"
+    k, err = plain_stiffness(groups, h), 0.0
+    omega_beam = np.zeros(0)
+    target = np.zeros(0)
+    beam_om = beam_modes(groups, m)[0] if m else np.zeros(0)
+    while m > 0:
+        omega_beam = beam_om[:m]
+        target = prewarp(omega_beam, groups.kappa, timestep)
+        k, err = _solve_stiffness(groups, h, target, g_static if want_static else None)
+        if err <= tolerance and np.all(np.isfinite(k)):
+            break
+        notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
+        m -= 1
+    if m == 0:
+        k, omega_beam, target, err = plain_stiffness(groups, h), np.zeros(0), np.zeros(0), 0.0
+        if method == "spectrum":
+            method = "plain"
+            notes.append("fell back to the plain stiffness")
+    ch = linear_chain(groups, h, k)
+    om_chain, p_chain = chain_modes(ch)
+    p_beam = beam_modes(groups, len(beam_om))[1][:m] if m else np.zeros(0)
+    dt_stable = stable_timestep(float(om_chain.max()), km)
+    if timestep is not None and timestep >= dt_stable:
+        notes.append(f"timestep {timestep:g} is above the Euler stability limit {dt_stable:.4g} of this chain")
+    mass = h.copy()
+    inertia = mass * h**2 / 12
+    # drag: force 3 pi mu d v = kappa_m m v and torque pi mu d^3 w = kappa_m I w  <=>  d = h/2, mu = 2 kappa_m/(3 pi)
+    axial = mass * (_U_AXIAL * h) ** 2 / 6
+    return ChainCalibration(
+        segment_length=h, segment_mass=mass, segment_com=h / 2, segment_inertia=inertia, axial_inertia=axial,
+        joint_stiffness=k, viscosity=2.0 * km / (3.0 * math.pi), kappa_model=km, timestep=timestep,
+        integrator="Euler", stable_timestep=dt_stable, target_omega=np.asarray(omega_beam),
+        model_omega=om_chain[:m], participation_beam=np.asarray(p_beam), participation_chain=p_chain[:m],
+        static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err, method=method,
+        notes="; ".join(notes))
+
+
+# ------------------------------------------------------------------------------ linear replica
+def euler_tip(cal: ChainCalibration, groups: Groups, base, t_out: np.ndarray) -> np.ndarray:
+    """Tip trace (len(t_out),) of the LINEARISED calibrated chain stepped exactly as MuJoCo's
+    semi-implicit Euler steps it (explicit stiffness and drag kappa_model), the holder following
+    base(t) exactly at the steps (second differences) after the impulsive start (hinge rates
+    -M^-1 m_b v_b). For benches and tests: it reproduces the engine's trace up to the chain's
+    geometric nonlinearity. t_out: uniform grid from 0 whose spacing is a multiple of cal.timestep.
+    """
+    dt = cal.timestep
+    if dt is None:
+        raise CaseError("euler_tip: the calibration has no timestep (calibrate with timestep=dt)")
+    dto = float(t_out[1] - t_out[0])
+    sub = int(round(dto / dt))
+    if sub < 1 or abs(sub * dt - dto) > 1e-9 * dto:
+        raise CaseError(f"euler_tip: output spacing {dto:g} is not a multiple of timestep {dt:g}")
+    ch = linear_chain(groups, cal.segment_length, cal.joint_stiffness, mass=cal.segment_mass,
+                      com=cal.segment_com, inertia=cal.segment_inertia)
+    if ch.null is not None:
+        raise CaseError("euler_tip: pinned tips are not replicated (the tip is held at 0)")
+    steps = sub * (len(t_out) - 1)
+    b = np.asarray(base(np.arange(steps + 1) * dt), float)
+    vb = np.diff(b) / dt  # holder velocity during step k
+    minv = np.linalg.inv(ch.mass)
+    a_k, a_mb, a_kb = minv @ ch.stiffness, minv @ ch.m_b, minv @ ch.k_b
+    km = cal.kappa_model
+    q = np.zeros(len(ch.tip_row))
+    v = -a_mb * vb[0]  # the impulse: zero absolute momentum, so no drag in step 0
+    out = np.zeros(len(t_out))
+    v_prev = vb[0]
+    for k in range(steps):
+        ab = 0.0 if k == 0 else (vb[k] - vb[k - 1]) / dt
+        v = v + dt * (-a_k @ q - a_kb * b[k] - a_mb * ab - km * (v + a_mb * v_prev))
+        q = q + dt * v
+        v_prev = vb[k]
+        if (k + 1) % sub == 0:
+            out[(k + 1) // sub] = b[k + 1] + ch.tip_row @ q
+    return out

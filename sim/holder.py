@@ -1,0 +1,282 @@
+"""Run the pipette on a dynamic holder (models/holder.py) and the holder study (docs/HOLDER.md).
+
+`trace(case)` -> Trace with base_star = the realised shoulder motion / a0 (not prescribed: the holder's
+lateral mode driven by the pulse, loaded by the pipette). Study functions return plain dicts/lists,
+read by name; plotting is in compare/holder_study.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Sequence
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from icsi_pipette.errors import SimulationError
+from icsi_pipette.models import holder as holder_mod
+from icsi_pipette.models import pipette, units
+from icsi_pipette.models.case import Case, Holder, Pulse
+from icsi_pipette.sim import run as run_mod
+from icsi_pipette.trace import Trace
+
+CHUNK = 20_000
+
+
+@dataclasses.dataclass(frozen=True)
+class HolderRun:
+    """t_star: (S,); w_star: (S, K) absolute lateral deflection / a0 at stations (K,);
+    base_star: (S,) holder (shoulder) position / a0; chain_momentum: (S,) lateral momentum of the
+    chain / (a0 rhoA L f0) per unit a0; holder_velocity: (S,) / (a0 f0); design: HolderDesign; meta."""
+
+    t_star: np.ndarray
+    stations: np.ndarray
+    w_star: np.ndarray
+    base_star: np.ndarray
+    holder_velocity: np.ndarray
+    chain_momentum: np.ndarray
+    design: holder_mod.HolderDesign
+    meta: dict
+
+
+def _chain_momentum(model: mujoco.MjModel, data: mujoco.MjData, states: np.ndarray) -> np.ndarray:
+    """Lateral (world y) momentum of the segments for each state (T, nstate) -> (T,)."""
+    segs = [model.body(f"seg_{i}").id for i in range(sum(1 for i in range(model.nbody)
+                                                          if model.body(i).name.startswith("seg_")))]
+    jac = np.zeros((3, model.nv))
+    out = np.empty(len(states))
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for k, st in enumerate(states):
+        mujoco.mj_setState(model, data, st, spec)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        p = 0.0
+        for b in segs:
+            mujoco.mj_jacBodyCom(model, data, jac, None, b)
+            p += model.body_mass[b] * float(jac[1] @ data.qvel)
+        out[k] = p
+    return out
+
+
+def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
+             linear: bool | None = None, momentum: bool = False) -> HolderRun:
+    """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
+
+    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's.
+    momentum: also compute the chain's lateral momentum at the output samples (slower)."""
+    t_wall = time.perf_counter()
+    if linear is None:
+        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
+    stations = np.asarray(stations, dtype=float)
+    if np.any((stations < 0) | (stations > 1)):
+        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
+    des_p = pipette.design(case, segments=segments)
+    amp = units.units(case, linear=linear).amplitude
+    scale = units.LINEAR_SCALE if linear else 1.0
+    spec, des = holder_mod.build_spec(case, design=des_p, amplitude=amp, kinematic_scale=scale)
+    model = spec.compile()
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    dt = float(model.opt.timestep)
+    t_out = case.time_grid()
+    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
+    stride = int(round(pipette.output_interval(case) / dt))
+    if abs(pipette.output_interval(case) / dt - stride) > 1e-6:
+        raise SimulationError(f"{case.name}: mujoco.timestep_star {dt:g} must divide the output interval for the holder run")
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    sspec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, sspec))
+    mujoco.mj_getState(model, data, state, sspec)
+    i_drive = model.actuator("drive").id
+    qb = 1 + int(model.joint("base_slide").qposadr[0])
+    vb = 1 + model.nq + int(model.joint("base_slide").dofadr[0])
+    kept = [state.copy()]
+    done = 0
+    while done < steps:
+        k = min(CHUNK, steps - done)
+        ctrl = np.zeros((k, model.nu))
+        ctrl[:, i_drive] = holder_mod.lateral_controls(case, des, steps=k, start=done)
+        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
+        states = states[0]
+        if not np.all(np.isfinite(states)):
+            raise SimulationError(f"{case.name}: NaN/Inf in the holder run after step {done} (dt = {dt:g})")
+        run_mod._check_warnings(data, f"in {case.name} (holder) between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        n_idx = done + 1 + np.arange(k)
+        kept.extend(states[n_idx % stride == 0])
+        state = states[-1].copy()
+        done += k
+    kept = np.asarray(kept)[: len(t_out)]
+    w = run_mod.lateral(kept, model, stations)
+    p_chain = _chain_momentum(model, data, kept) / amp if momentum else np.full(len(t_out), np.nan)
+    meta = {"segments": des_p.segments, "timestep_star": dt, "steps": steps, "calibration": des_p.calibration.source,
+            "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
+            "mass_ratio": des.mass, "holder_frequency_star": des.omega / (2 * math.pi), "holder_decay_star": des.decay,
+            "coupling": des.coupling, "pulse_shape": case.pulse.shape, "pulse_width_star": case.pulse.width_star,
+            "lateral_impulse": des.impulse / amp, "t0_star": des.t0, "peak_axial_force_model": des.peak_force / scale,
+            "wall_s": time.perf_counter() - t_wall}
+    if case.physical is not None:
+        p = case.physical
+        f_unit = p.mass_per_length * p.length**2 * p.frequency**2  # model force unit [N]
+        meta["peak_axial_force_n"] = des.peak_force / scale * f_unit if case.pulse.width_star else None
+        meta["axial_impulse_ns"] = des.impulse / des.coupling / scale * f_unit / p.frequency
+        meta["holder_mass_kg"] = des.mass * p.mass_per_length * p.length
+    return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=kept[:, qb] / amp,
+                     holder_velocity=kept[:, vb] / amp, chain_momentum=p_chain, design=des, meta=meta)
+
+
+def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None) -> Trace:
+    """w*(station, t*) with the holder dynamics; base_star = the realised shoulder motion / a0."""
+    r = simulate(case, stations=(station,), segments=segments, linear=linear)
+    return Trace(method="mujoco_holder", station=station, t_star=r.t_star, w_star=r.w_star[:, 0],
+                 base_star=r.base_star, meta=r.meta)
+
+
+# ------------------------------------------------------------------------------ case variants
+def with_holder(case: Case, *, mass_ratio: float | None = None, shape: str | None = None,
+                width_star: float | None = None, frequency_star: float | None = None,
+                decay_star: float | None = None) -> Case:
+    """The case with a [holder]/[pulse] (defaults: f_h = f0, eps_h = eps, an ideal impulse for a0)."""
+    h = case.holder or Holder(mass_ratio=1e4, frequency_star=1.0, decay_star=case.groups.eta, coupling=0.05)
+    p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=2.0 / 6000.0, amplitude_star=1.0)
+    h = dataclasses.replace(h, **{k: v for k, v in (("mass_ratio", mass_ratio), ("frequency_star", frequency_star),
+                                                     ("decay_star", decay_star)) if v is not None})
+    p = dataclasses.replace(p, **{k: v for k, v in (("shape", shape), ("width_star", width_star)) if v is not None})
+    if p.peak_force_star is not None and width_star is not None:
+        p = dataclasses.replace(p, peak_force_star=None, peak_force_n=None, amplitude_star=1.0)
+    return case.replace(holder=h, pulse=p)
+
+
+# ------------------------------------------------------------------------------ fits and studies
+def fit_decaying_sine(t: np.ndarray, y: np.ndarray, *, t_from: float = 0.0) -> dict:
+    """Least-squares fit y = A e^{-eps (t - t0)} sin(w (t - t0)) on t >= t_from.
+    Returns {"amplitude", "frequency" (w / 2 pi), "decay", "t0", "residual" (max |misfit| / A)}."""
+    from scipy.optimize import least_squares
+
+    sel = t >= t_from
+    t, y = t[sel], y[sel]
+    # initial guess: frequency from zero crossings, envelope from peaks
+    zc = t[1:][np.diff(np.signbit(y)) != 0]
+    f_guess = 0.5 / np.mean(np.diff(zc)) if len(zc) > 2 else 1.0
+
+    def model(p, tt):
+        a, f, eps, t0 = p
+        return a * np.exp(-eps * (tt - t0)) * np.sin(2 * np.pi * f * (tt - t0))
+
+    res = least_squares(lambda p: model(p, t) - y, [np.max(np.abs(y)), f_guess, 0.1, 0.0], x_scale="jac",
+                        xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    a, f, eps, t0 = res.x
+    if a < 0:
+        a, t0 = -a, t0 + 0.5 / f
+    return {"amplitude": float(a), "frequency": float(f), "decay": float(eps), "t0": float(t0),
+            "residual": float(np.max(np.abs(model(res.x, t) - y)) / abs(a))}
+
+
+def mass_ratio_study(case: Case, ratios: Sequence[float], *, segments: int | None = None,
+                     linear: bool = True) -> list[dict]:
+    """Tip with the holder (ideal impulse, f_h = f0, eps_h = eps) vs the prescribed base.
+
+    Per ratio: e_max against compare/analytic.py (prescribed decaying sine, includes the chain's own
+    discretisation error) and against the prescribed-base MuJoCo run of the same chain (the holder
+    effect alone), the shoulder's deviation from the decaying sine max|b - b_ideal| (units of a0)."""
+    from icsi_pipette.compare import analytic, metrics
+
+    ref = analytic.trace(case)
+    pres = run_mod.trace(case, segments=segments, linear=linear)
+    ideal = case.base(case.time_grid())
+    rows = []
+    for mu in ratios:
+        tr = trace(with_holder(case, mass_ratio=float(mu)), segments=segments, linear=linear)
+        rows.append({"mass_ratio": float(mu), "e_max_analytic": metrics.compare(ref, tr)["e_max"],
+                     "e_max_prescribed": metrics.compare(pres, tr)["e_max"],
+                     "base_error": float(np.max(np.abs(tr.base_star - ideal))),
+                     "tip_peak": float(np.max(np.abs(tr.w_star))), "wall_s": tr.meta["wall_s"]})
+    rows.append({"mass_ratio": math.inf, "e_max_analytic": metrics.compare(ref, pres)["e_max"],
+                 "e_max_prescribed": 0.0, "base_error": float(np.max(np.abs(pres.base_star - ideal))),
+                 "tip_peak": float(np.max(np.abs(pres.w_star))), "wall_s": pres.meta["wall_s"]})
+    return rows
+
+
+def threshold_ratio(rows: list[dict], *, key: str = "e_max_prescribed", level: float = 0.01) -> float | None:
+    """Smallest ratio above which rows[key] stays below level (log-linear interpolation), None if never."""
+    r = [x for x in rows if math.isfinite(x["mass_ratio"])]
+    mu = np.array([x["mass_ratio"] for x in r])
+    e = np.array([x[key] for x in r])
+    bad = np.nonzero(e >= level)[0]
+    if len(bad) == 0:
+        return float(mu[0])
+    i = bad[-1]
+    if i == len(mu) - 1:
+        return None
+    lx = np.interp(math.log(level), [math.log(e[i + 1]), math.log(e[i])], [math.log(mu[i + 1]), math.log(mu[i])])
+    return float(math.exp(lx))
+
+
+def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = ("rectangular", "half_sine", "gaussian"),
+                mass_ratio: float = 1e8, segments: int | None = None) -> list[dict]:
+    """Shoulder motion after pulses of the same lateral impulse (that of the ideal impulse for a0) and
+    varying width (units of 1/f0) and shape, negligible pipette (mass_ratio). Per point: the fitted
+    amplitude / a0, t0, the continuous prediction |F| e^{-eps t0} and arg F, and the peak axial force
+    relative to the ideal-impulse's J / width."""
+    rows = []
+    base = with_holder(case, mass_ratio=mass_ratio)
+    h = base.holder
+    s = complex(-h.decay_star, 2 * math.pi * h.frequency_star)
+    for shape in shapes:
+        for w in widths:
+            c = with_holder(base, shape=shape, width_star=float(w))
+            # same lateral impulse as the ideal impulse: give the peak force that carries it
+            j_lat = holder_mod.holder_design(with_holder(base, width_star=0.0), timestep=pipette.design(c, segments=segments).timestep,
+                                             amplitude=units.units(c, linear=True).amplitude,
+                                             kinematic_scale=units.LINEAR_SCALE).impulse
+            unit_j = holder_mod.shape_impulse(c.pulse)
+            peak = j_lat / (h.coupling * unit_j) / units.LINEAR_SCALE if w else None
+            if w:
+                c = c.replace(pulse=dataclasses.replace(c.pulse, amplitude_star=None, peak_force_star=peak))
+            r = simulate(c, segments=segments, linear=True)
+            fit = fit_decaying_sine(r.t_star, r.base_star, t_from=float(w) + 0.05)
+            # post-pulse motion Im(C e^{s t}) with C = A e^{eps t0 - i w t0}; the ideal impulse has C = 1
+            om = 2 * math.pi * fit["frequency"]
+            c_fit = fit["amplitude"] * math.exp(fit["decay"] * fit["t0"]) * np.exp(-1j * om * fit["t0"])
+            f = holder_mod.spectral_factor(c.pulse, s)
+            rows.append({"shape": shape, "width_star": float(w), "width_periods": float(w) * h.frequency_star,
+                         "gain": float(abs(c_fit)), "phase": float(np.angle(c_fit)),
+                         "predicted_gain": float(abs(f)), "predicted_phase": float(np.angle(f)),
+                         "frequency": fit["frequency"], "decay": fit["decay"], "fit_residual": fit["residual"],
+                         "peak_force_rel": (1.0 / unit_j) if w else math.inf})
+    return rows
+
+
+def apparent_mass(case: Case, s: complex, *, segments: int | None = None) -> complex:
+    """The pipette's apparent mass at the clamp, m_app(s) = m - sigma b^T (K + sigma M)^{-1} b, from the
+    linearised chain (pipette.chain_matrices), sigma = s^2 + kappa s (the drag is mass-proportional on
+    absolute velocity); b = d(lateral momentum)/d(hinge rates). Model units (rhoA L = 1)."""
+    des = pipette.design(case, segments=segments)
+    cal, g = des.calibration, case.groups
+    mass, stiff, _ = pipette.chain_matrices(cal, g)
+    n = len(cal.length)
+    a = np.tril(np.broadcast_to(cal.length, (n, n)), -1) + np.diag(cal.com)
+    b = np.tril(np.ones((n, n))).T @ (a.T @ cal.mass)
+    sigma = s * s + g.kappa * s
+    return complex(cal.mass.sum() - sigma * b @ np.linalg.solve(stiff + sigma * mass, b))
+
+
+def coupled_root(case: Case, *, mass_ratio: float, segments: int | None = None) -> complex:
+    """Root s near -eps_h + i w_h of M_h s^2 + c_h s + k_h + (s^2 + kappa s) m_app(s) = 0: the shoulder's
+    frequency Im s / 2 pi and decay -Re s with the pipette's reaction (linear prediction, Newton)."""
+    h = with_holder(case, mass_ratio=mass_ratio).holder
+    s = complex(-h.decay_star, 2 * math.pi * h.frequency_star)
+
+    def f(x):
+        return mass_ratio * x * x + h.damping_star * x + h.stiffness_star + (x * x + case.groups.kappa * x) * \
+            apparent_mass(case, x, segments=segments)
+
+    for _ in range(30):
+        d = 1e-7 * abs(s)
+        step = f(s) / ((f(s + d) - f(s - d)) / (2 * d))
+        s -= step
+        if abs(step) < 1e-13 * abs(s):
+            break
+    return s

@@ -1,0 +1,159 @@
+"""models/calibration.py: the exact spectrum it targets, the calibrated chain's spectrum, the Euler
+pre-warp, the drag sizing, and (linear replica, no MuJoCo run) the tip trace against the analytic one.
+
+References are independent of the code under test: closed-form cantilever roots solved here, the
+Hermite FE model of compare/numeric.py, the analytic trace of compare/analytic.py, MuJoCo's own mass
+matrix for a 4-segment chain.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.optimize import brentq
+
+from icsi_pipette.compare import numeric
+from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.models import calibration as cal
+from icsi_pipette.models import case
+
+CASES = ["fig4_mercury", "fig5_mercury", "fig6_mercury", "fig4_empty", "fig5_empty", "fig6_empty"]
+
+
+def _groups(name: str) -> case.Groups:
+    return case.load(name).groups
+
+
+def _cantilever_k(n: int) -> np.ndarray:
+    f = lambda k: np.cos(k) + 1.0 / np.cosh(k)  # roots of 1 + cos k cosh k, no overflow
+    return np.array([brentq(f, (i + 0.1) * np.pi, (i + 0.9) * np.pi) for i in range(n)])
+
+
+def test_free_cantilever_spectrum_and_participation():
+    g = _groups("fig4_mercury")
+    om, p = cal.beam_modes(g, 30)
+    k = _cantilever_k(30)
+    np.testing.assert_allclose(om, np.sqrt(g.lam) * k**2, rtol=1e-11)  # root solves, both to ~1e-15
+    # X_n = cosh - cos - sigma_n (sinh - sin): X_n(1) = 2 (-1)^(n+1), int X_n = 2 sigma_n / k_n,
+    # int X_n^2 = 1, so P_n = Gamma_n X_n(1) = 4 (-1)^(n+1) sigma_n / k_n
+    kk = k[:4]
+    sigma = (np.sinh(kk) - np.sin(kk)) / (np.cosh(kk) + np.cos(kk))
+    np.testing.assert_allclose(p[:4], 4 * (-1.0) ** np.arange(4) * sigma / kk, rtol=1e-7)  # residue by central difference ~1e-10
+
+
+@pytest.mark.parametrize("name", ["fig6_mercury", "fig6_empty"])
+def test_spring_follower_spectrum_matches_fe(name):
+    g = _groups(name)
+    d = numeric.assemble(g, 64)
+    fe = np.sqrt(np.sort(sla.eigvals(d.stiffness, d.mass).real)[:4])
+    # 64 cubic elements: O(h^4) error, measured 6e-7 at mode 4 (3.7e-6 at mode 6; 16x less with 128)
+    np.testing.assert_allclose(cal.beam_modes(g, 4)[0], fe, rtol=1.5e-6)
+
+
+def test_static_gain_and_flutter():
+    g = dataclasses.replace(_groups("fig6_mercury"), zeta=0.0)
+    assert cal.beam_static_gain(g) == pytest.approx(3 / (3 + g.phi), rel=1e-12)  # tip load F L^3 / 3EI
+    # Beck's column (free tip, follower load): modes 1 and 2 merge at zeta = 20.05 EI/L^2
+    beck = dataclasses.replace(_groups("fig4_mercury"), zeta=19.9 * 0.4676148702991508)
+    assert len(cal.beam_modes(beck, 3)[0]) == 3
+    with pytest.raises(PipetteError):
+        cal.beam_modes(dataclasses.replace(beck, zeta=20.3 * beck.lam), 3)
+
+
+def test_linear_chain_matches_mujoco_mass_matrix():
+    g = _groups("fig4_mercury")
+    c = cal.calibrate(g, 4, 0.002)
+    bodies, close = "", ""
+    for i in range(4):
+        h, m, ii, ia = c.segment_length[i], c.segment_mass[i], c.segment_inertia[i], c.axial_inertia[i]
+        pos = 0.0 if i == 0 else c.segment_length[i - 1]
+        bodies += (f'<body pos="{pos} 0 0"><joint type="hinge" axis="0 0 1" stiffness="{c.joint_stiffness[i]}"/>'
+                   f'<inertial pos="{h / 2} 0 0" mass="{m}" diaginertia="{ia} {ii} {ii}"/>')
+        close += "</body>"
+    model = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody>{bodies}{close}</worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((4, 4))
+    mujoco.mj_fullM(model, data, full)
+    ch = cal.linear_chain(g, c.segment_length, c.joint_stiffness)
+    np.testing.assert_allclose(full, ch.mass, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(model.jnt_stiffness, np.diag(ch.stiffness), rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_calibrated_frequencies_and_discrete_roots(name):
+    g = _groups(name)
+    dt = 0.002 if "mercury" in name else 5e-4  # what the builder picks for N = 12
+    c = cal.calibrate(g, 12, dt)
+    m = int(cal.MATCH_FRACTION[g.tip] * 12)
+    assert c.matched == m and c.residual < 1e-9
+    ch = cal.linear_chain(g, c.segment_length, c.joint_stiffness)
+    om, _ = cal.chain_modes(ch)
+    # the chain's continuous frequencies are the pre-warped targets (Newton to 1e-12)
+    np.testing.assert_allclose(om[:m], cal.prewarp(c.target_omega, g.kappa, dt), rtol=1e-9)
+    # and Euler's roots for them are exp(s dt) of the exact beam modes
+    for w_model, w_beam in zip(om[:m], c.target_omega):
+        root = np.sqrt(complex(g.kappa**2 / 4 - w_beam**2))  # real when overdamped (kappa > 2 omega)
+        want = np.exp((-g.kappa / 2 + np.array([root, -root])) * dt)
+        got = cal.euler_roots(w_model, c.kappa_model, dt)
+        np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(want), atol=1e-9)
+    if g.tip == "spring":  # the quasi-static compliance is kept
+        assert c.static_gain[1] == pytest.approx(c.static_gain[0], rel=1e-9)
+    assert c.stable_timestep > dt
+
+
+def test_continuous_calibration_beats_plain():
+    g = _groups("fig4_mercury")
+    om_beam = cal.beam_modes(g, 14)[0]
+    plain = cal.calibrate(g, 20, method="plain")
+    om_plain, _ = cal.chain_modes(cal.linear_chain(g, plain.segment_length, plain.joint_stiffness))
+    # the plain chain's clamp 2EI/h: mode 1 -0.11 % at N = 20 (PHYSICS-NOTES), mode 14 many %
+    assert om_plain[0] / om_beam[0] - 1 == pytest.approx(-1.1e-3, abs=1e-4)
+    assert abs(om_plain[13] / om_beam[13] - 1) > 0.02
+    spec = cal.calibrate(g, 20)
+    om_spec, _ = cal.chain_modes(cal.linear_chain(g, spec.segment_length, spec.joint_stiffness))
+    np.testing.assert_allclose(om_spec[:14], om_beam, rtol=1e-9)
+
+
+def test_drag_sizing_matches_inertia_box_model():
+    g = _groups("fig5_mercury")
+    dt = 0.002
+    c = cal.calibrate(g, 10, dt)
+    assert c.kappa_model == pytest.approx(-math.expm1(-g.kappa * dt) / dt)
+    m, ilat, iax = c.segment_mass, c.segment_inertia, c.axial_inertia
+    # MuJoCo's inertia box: side_i = sqrt(6 (I_j + I_k - I_i) / m); Stokes d = mean side
+    d = (np.sqrt(6 * (2 * ilat - iax) / m) + 2 * np.sqrt(6 * iax / m)) / 3
+    np.testing.assert_allclose(3 * np.pi * c.viscosity * d, c.kappa_model * m, rtol=1e-4)  # u to 5 digits
+    np.testing.assert_allclose(np.pi * c.viscosity * d**3, c.kappa_model * ilat, rtol=3e-4)
+
+
+def test_linear_replica_trace_meets_goal():
+    # the default chain (N = 12, dt = 0.002) on the hardest case: measured 0.36 % (plain chain: 37 %)
+    from icsi_pipette.compare import analytic
+
+    cs = case.load("fig4_mercury")
+    ref = analytic.trace(cs)
+    c = cal.calibrate(cs.groups, 12, 0.002)
+    tip = cal.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    e_max = np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max()
+    assert e_max < 0.01
+    plain = cal.calibrate(cs.groups, 12, 0.002, method="plain")
+    e_plain = np.abs(cal.euler_tip(plain, cs.groups, cs.base, ref.t_star) - ref.w_star).max() / np.abs(ref.w_star).max()
+    assert e_plain > 0.2
+
+
+def test_input_checks():
+    g = _groups("fig4_mercury")
+    with pytest.raises(CaseError, match="segments"):
+        cal.calibrate(g, 1)
+    with pytest.raises(CaseError, match="method"):
+        cal.calibrate(g, 8, method="magic")
+    with pytest.raises(CaseError, match="timestep"):
+        cal.calibrate(g, 8, -1.0)
+    with pytest.raises(CaseError, match="modes"):
+        cal.calibrate(g, 8, modes=9)
