@@ -3,6 +3,9 @@
     .venv/bin/python bench/bench_mujoco.py                 # paper cases, default and high fidelity
     .venv/bin/python bench/bench_mujoco.py --convergence   # modes 1-3 and tip trace vs N and dt
     .venv/bin/python bench/bench_mujoco.py --designed      # large axial load, soft spring, other geometry
+    .venv/bin/python bench/bench_mujoco.py --scan [--quick]  # N x {plain, calibrated}: the run_all.py table
+
+`run(quick) -> rows` (the N x {plain, calibrated} scan) and `frontier(rows)` serve bench/run_all.py.
 
 Wall times are of `sim.run.trace` (model build + rollout + output), one process, one thread; the
 analytic reference (compare/analytic.py) is computed once per case and not timed.
@@ -11,6 +14,7 @@ analytic reference (compare/analytic.py) is computed once per case and not timed
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import time
@@ -20,8 +24,14 @@ import numpy as np
 from icsi_pipette.compare import analytic, metrics
 from icsi_pipette.models import case, pipette
 from icsi_pipette.models.case import MujocoSettings
-from icsi_pipette.sim import run
+from icsi_pipette.sim import run as sim_run
 
+SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
+SCAN_SEGMENTS = (10, 16, 24, 32, 48, 64, 80)
+VARIANTS = ("plain", "calibrated")
+TARGETS = (0.02, 0.005)
+SHORT_S = 0.5  # runs shorter than this are repeated (min of 3): timer noise and scheduling
+SKIP_AFTER_S = 60.0  # a (case, variant) whose last run took longer stops its N ladder (full run < 15 min)
 PAPER = ["fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury"]
 
 
@@ -36,12 +46,130 @@ def _run(c: case.Case, ref, *, segments=None, timestep=None, repeat: int = 1, li
     best, tr = math.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        tr = run.trace(c, progress=False, linear=linear)
+        tr = sim_run.trace(c, progress=False, linear=linear)
         best = min(best, time.perf_counter() - t0)
     res = metrics.compare(ref, tr)
     return {"N": tr.meta["segments"], "dt": tr.meta["timestep_star"], "steps": tr.meta["steps"], "wall": best,
             "e_max": res["e_max"], "rms": res["rms"], "lag": res["lag_star"], "track": tr.meta["tracking_error"],
             "calibration": tr.meta.get("calibration", ""), "kinematics": tr.meta.get("kinematics", "")}
+
+
+@contextlib.contextmanager
+def chain_variant(variant: str):
+    """'calibrated': the default (spectrum calibration, models/calibration.py); 'plain': uniform
+    segments, hinges EI/h, clamp 2 EI/h. Swaps pipette.calibration for the duration (the builder
+    looks it up at call time), as --plain does."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant {variant!r}: one of {', '.join(VARIANTS)}")
+    saved = pipette.calibration
+    if variant == "plain":
+        pipette.calibration = lambda groups, segments, timestep: pipette.plain_calibration(groups, segments)
+    try:
+        yield
+    finally:
+        pipette.calibration = saved
+
+
+def _clear_caches() -> None:
+    """Cold runs: the calibration (and its exact beam targets) is recomputed and timed every time."""
+    getattr(pipette.calibration, "cache_clear", lambda: None)()
+    try:
+        from icsi_pipette.models import calibration as spectral
+
+        spectral.beam_modes.cache_clear()
+    except (ImportError, AttributeError):
+        pass
+
+
+def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None = None) -> dict:
+    """One MuJoCo run of `c` with N = segments: wall (perf_counter) and CPU (process_time) of
+    sim.run.trace including design, calibration and model build (caches cleared), min over repeats
+    (repeat None: 1, or 3 when the first run is shorter than SHORT_S); e_max etc. against `ref`;
+    the design's omega_max and stability limit 2/omega_max (with drag) and dt / limit."""
+    cc = c.replace(mujoco=dataclasses.replace(c.mujoco, segments=segments))
+    walls, cpus, tr = [], [], None
+    with chain_variant(variant):
+        n_rep = repeat or 1
+        i = 0
+        while i < n_rep:
+            _clear_caches()
+            t0, p0 = time.perf_counter(), time.process_time()
+            tr = sim_run.trace(cc, progress=False)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - p0)
+            i += 1
+            if repeat is None and i == 1 and walls[0] < SHORT_S:
+                n_rep = 3
+        des = pipette.design(cc)
+    res = metrics.compare(ref, tr)
+    wall = min(walls)
+    return {"case": c.name, "variant": variant, "N": tr.meta["segments"], "dt": tr.meta["timestep_star"],
+            "steps": tr.meta["steps"], "periods": c.periods, "wall_s": wall, "cpu_s": min(cpus), "repeats": len(walls),
+            "steps_per_s": tr.meta["steps"] / wall, "e_max": res["e_max"], "rms": res["rms"],
+            "tracking": tr.meta["tracking_error"], "calibration": tr.meta.get("calibration", ""),
+            "kinematics": tr.meta.get("kinematics", ""), "omega_max": des.omega_max,
+            "stable_limit": des.stable_limit, "dt_over_limit": tr.meta["timestep_star"] / des.stable_limit}
+
+
+def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: tuple[int, ...] | None = None,
+        variants: tuple[str, ...] = VARIANTS, log=None) -> list[dict]:
+    """The scan N x {plain, calibrated} per case, default fidelity (geometric kinematics: the true
+    a0/L, as the peers run). quick: fig5_mercury, N = 10, 16, 24. A (case, variant) whose last run
+    exceeded SKIP_AFTER_S gets a `skipped` row for the larger N."""
+    rows: list[dict] = []
+    cases = cases or (("fig5_mercury",) if quick else SCAN_CASES)
+    segments = segments or ((10, 16, 24) if quick else SCAN_SEGMENTS)
+    for name in cases:
+        c = case.load(name)
+        ref = analytic.trace(c)
+        for variant in variants:
+            last = 0.0
+            for n in segments:
+                if last > SKIP_AFTER_S:
+                    rows.append({"case": name, "variant": variant, "N": n, "skipped": f"previous N took {last:.0f} s"})
+                    continue
+                r = point(c, ref, segments=n, variant=variant)
+                last = r["wall_s"]
+                rows.append(r)
+                if log:
+                    log(_scan_line(r))
+    return rows
+
+
+def frontier(rows: list[dict], targets: tuple[float, ...] = TARGETS) -> list[dict]:
+    """Per case and variant (and 'best' over both): the least wall time among runs with
+    e_max <= target, with the run's N, and the best e_max seen."""
+    out = []
+    done = [r for r in rows if "e_max" in r]
+    for name in dict.fromkeys(r["case"] for r in done):
+        for variant in (*dict.fromkeys(r["variant"] for r in done if r["case"] == name), "best"):
+            mine = [r for r in done if r["case"] == name and (variant == "best" or r["variant"] == variant)]
+            entry = {"case": name, "variant": variant, "best_e_max": min(r["e_max"] for r in mine)}
+            for tgt in targets:
+                ok = [r for r in mine if r["e_max"] <= tgt]
+                best = min(ok, key=lambda r: r["wall_s"]) if ok else None
+                entry[f"wall_{tgt:g}"] = best["wall_s"] if best else None
+                entry[f"cpu_{tgt:g}"] = best["cpu_s"] if best else None
+                entry[f"run_{tgt:g}"] = f"{best['variant']} N={best['N']}" if best else None
+            out.append(entry)
+    return out
+
+
+def _scan_line(r: dict) -> str:
+    return (f"{r['case']:<13} {r['variant']:<10} N={r['N']:<3} dt={r['dt']:.3g} steps={r['steps']} "
+            f"wall={r['wall_s']:.3f}s e_max={r['e_max']:.3%}")
+
+
+def scan(quick: bool) -> None:
+    rows = run(quick)
+    print(_row(["case", "chain", "N", "dt*", "steps", "wall [s]", "steps/s", "e_max", "dt / limit"]))
+    print(_row(["---"] * 9))
+    for r in rows:
+        if "skipped" in r:
+            print(_row([r["case"], r["variant"], r["N"], "", "", "skipped", "", r["skipped"], ""]))
+            continue
+        print(_row([r["case"], r["variant"], r["N"], f"{r['dt']:.3g}", r["steps"], f"{r['wall_s']:.3f}",
+                    f"{r['steps_per_s']:.3g}", f"{r['e_max']:.3%}", f"{r['dt_over_limit']:.3f}"]))
 
 
 def paper(repeat: int) -> None:
@@ -79,7 +207,7 @@ def convergence(ns: list[int]) -> None:
         exact = np.array([m.omega for m in analytic.modes(c, count=3)])
         errs = []
         for n in ns:
-            got = np.array([m.omega for m in run.modes(c, count=3, segments=n)])
+            got = np.array([m.omega for m in sim_run.modes(c, count=3, segments=n)])
             errs.append(got / exact - 1)
         errs = np.array(errs)
         orders = [_order(ns, errs[:, k]) for k in range(3)]
@@ -134,13 +262,17 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--convergence", action="store_true")
     p.add_argument("--designed", action="store_true")
+    p.add_argument("--scan", action="store_true", help="N x {plain, calibrated} scan (bench/run_all.py's table)")
+    p.add_argument("--quick", action="store_true", help="with --scan: fig5_mercury, N = 10, 16, 24")
     p.add_argument("--segments", default="10,20,40,80", help="N list for --convergence")
     p.add_argument("--repeat", type=int, default=1, help="best-of wall time")
     p.add_argument("--plain", action="store_true", help="use the plain chain (EI/h, clamp 2 EI/h), not the calibration")
     a = p.parse_args()
     if a.plain:
         pipette.calibration = lambda groups, segments, timestep: pipette.plain_calibration(groups, segments)
-    if a.convergence:
+    if a.scan:
+        scan(a.quick)
+    elif a.convergence:
         convergence([int(x) for x in a.segments.split(",")])
     elif a.designed:
         designed()

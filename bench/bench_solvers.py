@@ -51,26 +51,40 @@ def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
-def main() -> None:
+def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, repeat: int = REPEAT) -> list[dict]:
+    """One row per (case, solver, resolution): wall_s (min of `repeat`), e_max against the analytic
+    trace with its automatic mode count, samples, modes or DOFs. quick: the first case only."""
     warnings.simplefilter("ignore", RuntimeWarning)  # tanh_step: harmless cosh overflow far out
-    print(_row(["case", "solver", "resolution", "wall [ms]", "e_max vs analytic (auto modes)"]))
-    print(_row(["---"] * 5))
-    for name in CASES:
+    rows: list[dict] = []
+    for name in cases or (CASES[:1] if quick else CASES):
         c = case.load(name)
         ref = analytic.trace(c)
-        cold, tr60 = _best(lambda: analytic.trace(c, count=60), REPEAT, before=_clear_analytic_caches)
+        common = {"case": name, "samples": c.samples, "ref_modes": ref.meta.get("modes")}
+        cold, tr60 = _best(lambda: analytic.trace(c, count=60), repeat, before=_clear_analytic_caches)
         analytic.trace(c, count=60)
-        warm, _ = _best(lambda: analytic.trace(c, count=60), REPEAT)
+        warm, _ = _best(lambda: analytic.trace(c, count=60), repeat)
         e60 = metrics.compare(ref, tr60)["e_max"]
-        print(_row([name, "analytic (cold)", "60 modes", f"{cold * 1e3:.1f}", f"{e60:.1e}"]))
-        print(_row([name, "analytic (warm)", "60 modes", f"{warm * 1e3:.3f}", f"{e60:.1e}"]))
+        rows.append({**common, "solver": "analytic (cold)", "resolution": "60 modes", "wall_s": cold, "e_max": e60})
+        rows.append({**common, "solver": "analytic (warm)", "resolution": "60 modes", "wall_s": warm, "e_max": e60})
         for ne, p in (COARSE, (numeric.DEFAULT_ELEMENTS, numeric.DEFAULT_DEGREE)):
-            dt, tr = _best(lambda: numeric.trace(c, elements=ne, degree=p), REPEAT)
+            dt, tr = _best(lambda: numeric.trace(c, elements=ne, degree=p), repeat)
             e = metrics.compare(ref, tr)["e_max"]
-            print(_row([name, "numeric", f"{ne} el. x degree {p} ({tr.meta['dofs']} DOFs)", f"{dt * 1e3:.0f}", f"{e:.1e}"]))
-    print(f"\n{c.samples} samples per trace; min of {REPEAT} runs; reference: analytic, automatic mode count "
-          f"({ref.meta['modes']} modes for {name}).")
+            rows.append({**common, "solver": "numeric", "resolution": f"{ne} el. x degree {p} ({tr.meta['dofs']} DOFs)",
+                         "elements": ne, "degree": p, "dofs": tr.meta["dofs"], "wall_s": dt, "e_max": e})
+    return rows
 
+
+def main() -> None:
+    rows = run(False)
+    print(_row(["case", "solver", "resolution", "wall [ms]", "e_max vs analytic (auto modes)"]))
+    print(_row(["---"] * 5))
+    for r in rows:
+        ms = r["wall_s"] * 1e3
+        print(_row([r["case"], r["solver"], r["resolution"], f"{ms:.3f}" if "warm" in r["solver"] else
+                    (f"{ms:.1f}" if "cold" in r["solver"] else f"{ms:.0f}"), f"{r['e_max']:.1e}"]))
+    last = rows[-1]
+    print(f"\n{last['samples']} samples per trace; min of {REPEAT} runs; reference: analytic, automatic mode count "
+          f"({last['ref_modes']} modes for {last['case']}).")
 
 if __name__ == "__main__":
     main()

@@ -105,18 +105,34 @@ def _expected_index(a: float, tip: str) -> int:
 
 
 def _bisect(lo: np.ndarray, hi: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
-    """Vectorised bisection of the determinant on brackets [lo, hi] down to round-off."""
+    """Vectorised Illinois iteration (regula falsi that halves the stale end's value) on brackets
+    [lo, hi] of the determinant: keeps every root bracketed like bisection, converges superlinearly."""
     lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
     if lo.size == 0:
         return lo
-    flo = np.sign(_det(lo, alpha2, phi, tip))
-    for _ in range(64):
-        mid = 0.5 * (lo + hi)
-        if np.all((mid == lo) | (mid == hi)):
+    flo, fhi = _det(lo, alpha2, phi, tip), _det(hi, alpha2, phi, tip)
+    side = np.zeros(lo.size, int)  # which end moved last: -1 lo, +1 hi
+    for _ in range(100):
+        width = hi - lo
+        done = width <= 4 * np.finfo(float).eps * np.abs(hi)
+        if np.all(done):
             break
-        fm = np.sign(_det(mid, alpha2, phi, tip))
-        left = fm == flo
-        lo, hi = np.where(left, mid, lo), np.where(left, hi, mid)
+        denom = fhi - flo
+        mid = np.where(denom != 0, hi - fhi * width / np.where(denom != 0, denom, 1.0), 0.5 * (lo + hi))
+        # fall back to bisection where the secant leaves the bracket or stalls at an end
+        bad = ~((mid > lo) & (mid < hi))
+        mid = np.where(bad, 0.5 * (lo + hi), mid)
+        fm = _det(mid, alpha2, phi, tip)
+        left = np.sign(fm) == np.sign(flo)  # the root is in [mid, hi]
+        lo, flo_new = np.where(left & ~done, mid, lo), np.where(left & ~done, fm, flo)
+        hi, fhi_new = np.where(~left & ~done, mid, hi), np.where(~left & ~done, fm, fhi)
+        # Illinois: the end that did not move twice running has its value halved
+        fhi_new = np.where(left & (side == -1) & ~done, 0.5 * fhi_new, fhi_new)
+        flo_new = np.where(~left & (side == 1) & ~done, 0.5 * flo_new, flo_new)
+        side = np.where(done, side, np.where(left, -1, 1))
+        flo, fhi = flo_new, fhi_new
+        exact = fm == 0
+        lo, hi = np.where(exact, mid, lo), np.where(exact, mid, hi)
     return 0.5 * (lo + hi)
 
 

@@ -58,7 +58,7 @@ def _primitive(pulse: Pulse, t: np.ndarray) -> np.ndarray:
     """int_0^t p dt' for the unit-peak shape (clipped to [0, width])."""
     w = pulse.width_star
     tc = np.clip(np.asarray(t, dtype=float), 0.0, w)
-    if pulse.shape == "rectangular":
+    if w == 0 or pulse.shape == "rectangular":
         return tc
     if pulse.shape == "half_sine":
         return w / np.pi * (1 - np.cos(np.pi * tc / w))

@@ -1,35 +1,47 @@
-"""`pipette compare`: the analytic and the MuJoCo trace of one case, and how far apart they are."""
+"""`pipette compare`: the three solutions of one case (analytic, finite-element, MuJoCo) and how
+far the other two are from the analytic one."""
 
 from __future__ import annotations
 
 import os
 import time
-from typing import Any
+from typing import Any, Sequence
 
 from icsi_pipette.compare import metrics
 from icsi_pipette.models.case import Case
-from icsi_pipette.sim import run
+
+METHODS = ("numeric", "mujoco")
 
 
 def compare_case(case: Case, *, station: float = 1.0, segments: int | None = None,
-                 out: str | os.PathLike | None = None) -> dict[str, Any]:
-    """e_max, rms, peak and lag differences of MuJoCo against compare/analytic.py, with the run's
-    N, dt, steps, wall time and tracking error; an overlay PNG at `out` if given."""
-    from icsi_pipette.compare import analytic
+                 out: str | os.PathLike | None = None, methods: Sequence[str] = METHODS) -> dict[str, Any]:
+    """e_max, rms, peak and lag differences against compare/analytic.py for each of `methods`,
+    with each run's wall time (and for MuJoCo N, dt, steps, tracking error); an overlay PNG at
+    `out` if given."""
+    from icsi_pipette.compare import analytic, numeric
+    from icsi_pipette.sim import run
 
+    solvers = {"numeric": lambda: numeric.trace(case, station=station),
+               "mujoco": lambda: run.trace(case, station=station, segments=segments)}
     t0 = time.perf_counter()
     ref = analytic.trace(case, station=station)
-    t_ref = time.perf_counter() - t0
-    mj = run.trace(case, station=station, segments=segments)
-    res = metrics.compare(ref, mj)
-    report = {"case": case.name, "station": station, "reference": "analytic", **res,
-              "tracking_error": mj.meta["tracking_error"], "segments": mj.meta["segments"],
-              "timestep_star": mj.meta["timestep_star"], "steps": mj.meta["steps"],
-              "calibration": mj.meta.get("calibration"), "wall_s": mj.meta["wall_s"], "reference_wall_s": t_ref}
+    report: dict[str, Any] = {"case": case.name, "station": station, "reference": "analytic",
+                              "analytic": {"wall_s": time.perf_counter() - t0, "modes": ref.meta["modes"]}}
+    traces = []
+    for name in methods:
+        t0 = time.perf_counter()
+        tr = solvers[name]()
+        entry = {**metrics.compare(ref, tr), "wall_s": time.perf_counter() - t0}
+        if name == "mujoco":
+            entry |= {k: tr.meta.get(k) for k in ("segments", "timestep_star", "steps", "tracking_error",
+                                                    "calibration", "kinematics")}
+        report[name] = entry
+        traces.append(tr)
     if out is not None:
         from icsi_pipette.sim import plot
 
-        plot.overlay(ref, mj, out, title=f"{case.name}: e_max = {res['e_max']:.3%}, N = {mj.meta['segments']}, "
-                                         f"dt* = {mj.meta['timestep_star']:.3g}")
+        mj = report.get("mujoco")
+        title = case.name + (f": MuJoCo e_max = {mj['e_max']:.3%}, N = {mj['segments']}" if mj else "")
+        plot.overlay(ref, traces, out, title=title)
         report["plot"] = str(out)
     return report

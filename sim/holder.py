@@ -115,7 +115,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "mass_ratio": des.mass, "holder_frequency_star": des.omega / (2 * math.pi), "holder_decay_star": des.decay,
             "coupling": des.coupling, "pulse_shape": case.pulse.shape, "pulse_width_star": case.pulse.width_star,
-            "lateral_impulse": des.impulse / amp, "t0_star": des.t0, "peak_axial_force_model": des.peak_force / scale,
+            "lateral_impulse": des.impulse / amp,  # units of rhoA L a0 f0 "t0_star": des.t0, "peak_axial_force_model": des.peak_force / scale,
             "wall_s": time.perf_counter() - t_wall}
     if case.physical is not None:
         p = case.physical
@@ -168,8 +168,8 @@ def fit_decaying_sine(t: np.ndarray, y: np.ndarray, *, t_from: float = 0.0) -> d
     res = least_squares(lambda p: model(p, t) - y, [np.max(np.abs(y)), f_guess, 0.1, 0.0], x_scale="jac",
                         xtol=1e-14, ftol=1e-14, gtol=1e-14)
     a, f, eps, t0 = res.x
-    if a < 0:
-        a, t0 = -a, t0 + 0.5 / f
+    if a < 0:  # the same curve from the next zero crossing: half a period later, the envelope smaller there
+        a, t0 = -a * math.exp(-eps * 0.5 / f), t0 + 0.5 / f
     return {"amplitude": float(a), "frequency": float(f), "decay": float(eps), "t0": float(t0),
             "residual": float(np.max(np.abs(model(res.x, t) - y)) / abs(a))}
 

@@ -1,14 +1,17 @@
-"""Overlay plot of two traces (reference and MuJoCo): plotting only, no solving."""
+"""Overlay plot of a reference trace and others: plotting only, no solving."""
 
 from __future__ import annotations
 
 import os
+from typing import Sequence
 
 from icsi_pipette.trace import Trace, atomic_write
 
+STYLE = {"numeric": ("tab:blue", ":"), "mujoco": ("tab:red", "--")}
 
-def overlay(reference: Trace, other: Trace, path: str | os.PathLike, *, title: str = "") -> None:
-    """Write a PNG: both traces w*(t*) on top, their difference below."""
+
+def overlay(reference: Trace, others: Sequence[Trace], path: str | os.PathLike, *, title: str = "") -> None:
+    """Write a PNG: all traces w*(t*) on top, each one's difference from the reference below."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,16 +21,15 @@ def overlay(reference: Trace, other: Trace, path: str | os.PathLike, *, title: s
                                    constrained_layout=True)
     ax.plot(reference.t_star, reference.base_star, color="0.7", lw=1, label="base b(t*)")
     ax.plot(reference.t_star, reference.w_star, color="k", lw=1.5, label=reference.method)
-    ax.plot(other.t_star, other.w_star, color="tab:red", lw=1, ls="--", label=other.method)
+    for tr in others:
+        color, ls = STYLE.get(tr.method, ("tab:green", "-."))
+        ax.plot(tr.t_star, tr.w_star, color=color, lw=1, ls=ls, label=tr.method)
+        ax_d.plot(tr.t_star, tr.w_star - reference.w_star, color=color, lw=1, ls=ls, label=tr.method)
     ax.set_ylabel(f"w*(x* = {reference.station:g}, t*)")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title, fontsize=10)
-    ax_d.plot(other.t_star, other.w_star - reference.w_star, color="tab:red", lw=1)
-    ax_d.set_ylabel(f"{other.method} - {reference.method}", fontsize=8)
+    ax_d.set_ylabel(f"minus {reference.method}", fontsize=8)
     ax_d.set_xlabel("t* = f0 t")
 
-    def write(tmp: str) -> None:
-        fig.savefig(tmp, dpi=120, format="png")
-
-    atomic_write(path, write)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
     plt.close(fig)

@@ -199,8 +199,10 @@ def test_cli_compare_prints_metrics_and_writes_the_overlay(tmp_path, capsys):
     png = tmp_path / "overlay.png"
     assert cli.main(["compare", "fig5_mercury", "--out", str(png)]) == 0
     report = json.loads(capsys.readouterr().out)
+    mj, fe = report["mujoco"], report["numeric"]
     for key in ("e_max", "rms", "peak_diff", "lag_star", "tracking_error", "segments", "timestep_star", "steps",
                 "wall_s"):
-        assert key in report
-    assert report["e_max"] < 0.005 and report["segments"] == pipette.SEGMENTS["default"]
+        assert key in mj
+    assert mj["e_max"] < 0.005 and mj["segments"] == pipette.SEGMENTS["default"]
+    assert fe["e_max"] < 1e-3  # the finite-element solution holds 0.1 % on every bundled case
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
