@@ -136,10 +136,13 @@ def _execute(r: Run, c: Case, budget_s: float) -> dict[str, Any]:
 
 
 def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, peers: tuple[str, ...] = PEERS,
-        budget_s: float = BUDGET_S, log: Callable[[str], None] | None = None) -> list[dict]:
+        budget_s: float = BUDGET_S, log: Callable[[str], None] | None = None, runs: list[Run] | None = None,
+        shorten: bool | None = None) -> list[dict]:
     """Run the ladder and return one row per run (peer, case, variant, elements, dt, steps, wall_s,
     e_max, complete, ...). quick: one small run per peer on shortened cases (a few seconds).
-    PyElastica rows are skipped with a `note` row when it is not installed."""
+    runs: a ladder other than plan(quick) (bench/run_all.py's shorter one); shorten: the quick
+    mode's short window (default: quick). PyElastica rows are skipped with a `note` row when it is
+    not installed."""
     rows: list[dict] = []
     cases = cases or (("fig4_empty",) if quick else CASES)
     if "elastica" in peers and not elastica.available():
@@ -148,11 +151,11 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, peers: tup
         peers = tuple(p for p in peers if p != "elastica")
     for name in cases:
         c = case_mod.load(name)
-        for r in plan(quick):
+        for r in runs if runs is not None else plan(quick):
             if r.peer not in peers or (r.only and name not in r.only):
                 continue
             cc = c
-            if quick:  # a short window keeps the quick mode to seconds
+            if quick if shorten is None else shorten:  # a short window keeps the quick mode to seconds
                 periods = 1.0 if r.peer == "flexcomp" else 0.25
                 cc = c.replace(periods=periods, samples=int(round(periods * 500)) + 1)
             row = _execute(r, cc, budget_s)

@@ -37,6 +37,34 @@ def _subset(s: sweep.Sweep, every: int, methods: tuple[str, ...] | None) -> swee
     return dataclasses.replace(s, points=tuple(pts), methods=methods or s.methods)
 
 
+def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fig7c"), workers: tuple[int, ...] = (1, 2),
+        every: int | None = None, methods: tuple[str, ...] | None = None) -> list[dict]:
+    """One row per executor: points, failed, wall_s, points_per_s, mean per-point solver times,
+    the load average at its start and end. every: run every k-th point of each sweep (default 1,
+    quick 20 = 9 points)."""
+    every = every or (20 if quick else 1)
+    subs = [_subset(sweep.load(n), every, methods) for n in sweeps]
+    n = sum(len(s.points) for s in subs)
+    used = sorted({m for s in subs for m in s.methods})
+    out = []
+    for w in workers:
+        load0 = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        rows, failed = [], 0
+        with tempfile.TemporaryDirectory() as tmp:
+            for s in subs:
+                res = sweep.run(s, out_dir=tmp, workers=w, progress=False, plot=False)
+                rows += res.rows
+                failed += res.failed
+        wall = time.perf_counter() - t0
+        per = {m: sum(float(r.get(f"wall_s_{m}") or 0) for r in rows) / max(len(rows), 1) for m in used}
+        out.append({"executor": "serial" if w == 1 else f"processes({w})", "workers": w, "sweeps": ",".join(sweeps),
+                    "every": every, "points": n, "failed": failed, "wall_s": wall, "points_per_s": n / wall,
+                    "per_point_s": per, "projected_180_s": wall * GOAL_POINTS / n, "load_start": load0,
+                    "load_end": os.getloadavg()[0]})
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweeps", nargs="+", default=["fig7a", "fig7b", "fig7c"])
@@ -44,29 +72,21 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=1, help="run every k-th point of each sweep")
     ap.add_argument("--methods", nargs="+", help="override the sweeps' methods (e.g. analytic)")
     args = ap.parse_args()
-    sweeps = [_subset(sweep.load(n), args.every, tuple(args.methods) if args.methods else None) for n in args.sweeps]
-    n = sum(len(s.points) for s in sweeps)
-    methods = sorted({m for s in sweeps for m in s.methods})
-    print(f"sweeps: {', '.join(args.sweeps)} ({n} points, every {args.every}); methods: {', '.join(methods)}; "
+    methods = tuple(args.methods) if args.methods else None
+    subs = [_subset(sweep.load(n), args.every, methods) for n in args.sweeps]
+    n = sum(len(s.points) for s in subs)
+    used = sorted({m for s in subs for m in s.methods})
+    print(f"sweeps: {', '.join(args.sweeps)} ({n} points, every {args.every}); methods: {', '.join(used)}; "
           f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}\n")
     print(_row(["executor", "points", "failed", "wall [s]", "points/s",
-                *[f"mean {m} [s/pt]" for m in methods], f"projected {GOAL_POINTS} pts [s]", f"goal < {GOAL_S:g} s"]))
-    print(_row(["---"] * (7 + len(methods))))
+                *[f"mean {m} [s/pt]" for m in used], f"projected {GOAL_POINTS} pts [s]", f"goal < {GOAL_S:g} s"]))
+    print(_row(["---"] * (7 + len(used))))
     for w in args.workers:
-        t0 = time.perf_counter()
-        rows, failed = [], 0
-        with tempfile.TemporaryDirectory() as tmp:
-            for s in sweeps:
-                res = sweep.run(s, out_dir=tmp, workers=w, progress=False, plot=False)
-                rows += res.rows
-                failed += res.failed
-        wall = time.perf_counter() - t0
-        per = [sum(float(r.get(f"wall_s_{m}") or 0) for r in rows) / max(len(rows), 1) for m in methods]
-        projected = wall * GOAL_POINTS / n
-        print(_row(["serial" if w == 1 else f"processes({w})", n, failed, f"{wall:.1f}", f"{n / wall:.2f}",
-                    *[f"{p:.2f}" for p in per], f"{projected:.0f}", "yes" if projected < GOAL_S else "no"]), flush=True)
+        r = run(sweeps=tuple(args.sweeps), workers=(w,), every=args.every, methods=methods)[0]
+        print(_row([r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['points_per_s']:.2f}",
+                    *[f"{r['per_point_s'][m]:.2f}" for m in used], f"{r['projected_180_s']:.0f}",
+                    "yes" if r["projected_180_s"] < GOAL_S else "no"]), flush=True)
     print(f"\nload average at end: {os.getloadavg()[0]:.2f} (other jobs on the machine inflate the wall times)")
-
 
 if __name__ == "__main__":
     main()

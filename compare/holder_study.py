@@ -152,17 +152,27 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     plt.close(fig)
 
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    from icsi_pipette.models import holder as holder_mod
+
+    s = complex(-m5.groups.eta, 2 * math.pi)
+    fine = np.linspace(0.0, max(WIDTHS), 401)
+
+    def centred(phase, w):  # arg F relative to the pulse centre (w / 2): ~0 or pi for symmetric pulses
+        return np.angle(np.exp(1j * (np.asarray(phase) + math.pi * np.asarray(w))))
+
     for shape in SHAPES:
         rows = [r for r in data["pulse"] if r["shape"] == shape]
         w = np.array([r["width_periods"] for r in rows])
+        f = np.array([holder_mod.spectral_factor(cases.Pulse(shape=shape, width_star=x, repetition_star=1e-3,
+                                                             amplitude_star=1.0), s) for x in fine])
         (line,) = ax[0].plot(w, [r["gain"] for r in rows], "o", ms=4, label=f"{shape} (MuJoCo)")
-        ax[0].plot(w, [r["predicted_gain"] for r in rows], "-", color=line.get_color(), lw=1)
-        ax[1].plot(w, [r["phase"] for r in rows], "o", ms=4, color=line.get_color())
-        ax[1].plot(w, [r["predicted_phase"] for r in rows], "-", color=line.get_color(), lw=1)
+        ax[0].plot(fine, np.abs(f), "-", color=line.get_color(), lw=1)
+        ax[1].plot(w, centred([r["phase"] for r in rows], w), "o", ms=4, color=line.get_color())
+        ax[1].plot(fine, centred(np.angle(f), fine), "-", color=line.get_color(), lw=1)
     ax[0].set_ylabel("|F|: amplitude / ideal impulse's")
     ax[0].legend(fontsize=8)
     ax[0].set_title("same lateral impulse; lines: F(s) = int p e^{-st} / int p", fontsize=9)
-    ax[1].set_ylabel("arg F [rad]")
+    ax[1].set_ylabel("arg F + w tau / 2 [rad]")
     ax[1].set_xlabel("pulse width / holder period")
     fig.tight_layout()
     files.append(str(out / "holder_pulse.png"))
