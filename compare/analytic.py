@@ -167,12 +167,11 @@ def _stable_roots(alpha2: float, phi: float, tip: str, count: int) -> np.ndarray
     # above a = 1.875 at zeta = 0 and above alpha otherwise, so the scan starts at max(alpha, 0.5)
     lo = max(math.sqrt(alpha2) * (1 + 1e-12) + 1e-12, 0.5)
     hi = _scan_top(alpha2, phi, tip, count)
-    coarse = _scan(alpha2, phi, tip, lo, hi, math.pi / 16)
-    fine = _scan(alpha2, phi, tip, lo, hi, math.pi / 64)
-    for roots in (fine, coarse):
+    # A missed root (two closer than the grid step, near coalescence) breaks the count against the
+    # asymptotic mode index; only then is the 4x finer scan paid for.
+    for h in (math.pi / 16, math.pi / 64):
+        roots = _scan(alpha2, phi, tip, lo, hi, h)
         if roots and len(roots) == _expected_index(roots[-1], tip) and len(roots) >= count:
-            if len(roots) != len(fine) or not np.allclose(roots, fine[: len(roots)], rtol=1e-10):
-                continue  # coarse and fine disagree: trust neither unless the fine one passed
             return np.array(roots[:count])
     return None
 

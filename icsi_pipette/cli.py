@@ -15,6 +15,7 @@ TRACE = {
     "analytic": "icsi_pipette.compare.analytic:trace",
     "numeric": "icsi_pipette.compare.numeric:trace",
     "mujoco": "icsi_pipette.sim.run:trace",
+    "holder": "icsi_pipette.sim.holder:trace",  # MuJoCo on a dynamic holder: needs [holder] (docs/HOLDER.md)
 }
 MODES = {
     "analytic": "icsi_pipette.compare.analytic:modes",
@@ -142,6 +143,13 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_holder_study(args: argparse.Namespace) -> int:
+    from icsi_pipette.compare import holder_study
+
+    print(json.dumps(holder_study.write(args.out, summary_path=args.summary), indent=2, default=float))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -206,6 +214,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-mujoco", action="store_true", help="analytic curves only (no MuJoCo overlays; faster)")
     s.add_argument("--only", nargs="+", metavar="FIG", help="a subset, e.g. fig4 fig6")
     s.set_defaults(func=cmd_figures)
+
+    s = sub.add_parser("holder-study", help="holder dynamics vs the prescribed base: figures and a JSON summary")
+    s.add_argument("--out", default="out/holder", help="folder for holder_*.png (default out/holder)")
+    s.add_argument("--summary", help="JSON summary path (default OUT/holder_summary.json)")
+    s.set_defaults(func=cmd_holder_study)
     return p
 
 

@@ -29,44 +29,23 @@ CHUNK = 20_000
 @dataclasses.dataclass(frozen=True)
 class HolderRun:
     """t_star: (S,); w_star: (S, K) absolute lateral deflection / a0 at stations (K,);
-    base_star: (S,) holder (shoulder) position / a0; chain_momentum: (S,) lateral momentum of the
-    chain / (a0 rhoA L f0) per unit a0; holder_velocity: (S,) / (a0 f0); design: HolderDesign; meta."""
+    base_star: (S,) holder (shoulder) position / a0; holder_velocity: (S,) / (a0 f0);
+    design: models/holder.py's HolderDesign; meta: N, dt, holder and pulse numbers, wall time."""
 
     t_star: np.ndarray
     stations: np.ndarray
     w_star: np.ndarray
     base_star: np.ndarray
     holder_velocity: np.ndarray
-    chain_momentum: np.ndarray
     design: holder_mod.HolderDesign
     meta: dict
 
 
-def _chain_momentum(model: mujoco.MjModel, data: mujoco.MjData, states: np.ndarray) -> np.ndarray:
-    """Lateral (world y) momentum of the segments for each state (T, nstate) -> (T,)."""
-    segs = [model.body(f"seg_{i}").id for i in range(sum(1 for i in range(model.nbody)
-                                                          if model.body(i).name.startswith("seg_")))]
-    jac = np.zeros((3, model.nv))
-    out = np.empty(len(states))
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    for k, st in enumerate(states):
-        mujoco.mj_setState(model, data, st, spec)
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        p = 0.0
-        for b in segs:
-            mujoco.mj_jacBodyCom(model, data, jac, None, b)
-            p += model.body_mass[b] * float(jac[1] @ data.qvel)
-        out[k] = p
-    return out
-
-
 def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
-             linear: bool | None = None, momentum: bool = False) -> HolderRun:
+             linear: bool | None = None) -> HolderRun:
     """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
 
-    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's.
-    momentum: also compute the chain's lateral momentum at the output samples (slower)."""
+    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's."""
     t_wall = time.perf_counter()
     if linear is None:
         linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
@@ -110,12 +89,12 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         done += k
     kept = np.asarray(kept)[: len(t_out)]
     w = run_mod.lateral(kept, model, stations)
-    p_chain = _chain_momentum(model, data, kept) / amp if momentum else np.full(len(t_out), np.nan)
     meta = {"segments": des_p.segments, "timestep_star": dt, "steps": steps, "calibration": des_p.calibration.source,
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "mass_ratio": des.mass, "holder_frequency_star": des.omega / (2 * math.pi), "holder_decay_star": des.decay,
             "coupling": des.coupling, "pulse_shape": case.pulse.shape, "pulse_width_star": case.pulse.width_star,
-            "lateral_impulse": des.impulse / amp,  # units of rhoA L a0 f0 "t0_star": des.t0, "peak_axial_force_model": des.peak_force / scale,
+            "lateral_impulse": des.impulse / amp,  # units of rhoA L a0 f0
+            "t0_star": des.t0, "peak_axial_force_model": des.peak_force / scale,
             "wall_s": time.perf_counter() - t_wall}
     if case.physical is not None:
         p = case.physical
@@ -124,7 +103,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         meta["axial_impulse_ns"] = des.impulse / des.coupling / scale * f_unit / p.frequency
         meta["holder_mass_kg"] = des.mass * p.mass_per_length * p.length
     return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=kept[:, qb] / amp,
-                     holder_velocity=kept[:, vb] / amp, chain_momentum=p_chain, design=des, meta=meta)
+                     holder_velocity=kept[:, vb] / amp, design=des, meta=meta)
 
 
 def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None) -> Trace:
