@@ -151,7 +151,17 @@ def section_mujoco(quick: bool, log) -> tuple[str, list[dict], list[dict]]:
     tf = _table(["case", "chain", "best e_max", "wall to <= 2 %", "run", "wall to <= 0.5 %", "run"],
                 [[f["case"], f["variant"], _pct(f["best_e_max"]), _s(f["wall_0.02"]), f["run_0.02"] or "-",
                   _s(f["wall_0.005"]), f["run_0.005"] or "-"] for f in front])
-    text = (t + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run), "
+    odd = []
+    for name in dict.fromkeys(r["case"] for r in rows):
+        for variant in bench_mujoco.VARIANTS:
+            rs = [r for r in rows if r["case"] == name and r["variant"] == variant and "e_max" in r]
+            for r0, r1 in zip(rs, rs[1:]):
+                if r1["e_max"] > r0["e_max"] * 1.05:  # 5 %: below that it is a plateau, not a rise
+                    odd.append(f"{name} {variant}: e_max rises from {_pct(r0['e_max'])} at N = {r0['N']} to "
+                               f"{_pct(r1['e_max'])} at N = {r1['N']}")
+    note = ("\n\n**e_max not decreasing with N** (flagged where it rises by > 5 %): " + "; ".join(odd) + "."
+            if odd else "\n\ne_max decreases (or plateaus within 5 %) with N on every case and chain.")
+    text = (t + note + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run), "
             "automatic dt (0.75 x the stability limit, snapped to divide the output interval 0.002), 6 periods, "
             "3001 samples. wall: sim.run.trace including design, calibration (caches cleared) and model build; "
             "steps/s = steps / wall. e_max = max|w_mj - w_an| / max|w_an| at the tip. `runs`: min of that many.\n\n"
@@ -220,7 +230,7 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
             f"expected a is 2 + q ~ 3 for large N; small N are dominated by the fixed cost (build, calibration).\n\n"
             f"**Wall time against simulated time** ({name}, calibrated, N = {n_fix}, automatic dt):\n\n{t_t}\n\n"
             f"wall ~ T^b with b = {b:.2f}; affine fit wall = {c_fixed:.3g} s + {c_per:.3g} s per period "
-            f"(the fixed part: design, calibration, model build, analytic-free).\n\n"
+            f"(the fixed part: design, calibration, model build).\n\n"
             f"**Timestep against the stability limit** (dt / limit, limit = sqrt(4 - 2 c dt)/omega_max of the "
             f"discrete chain = 2/omega_max without drag; models/pipette.py design()):\n\n{t_l}\n\n"
             f"The design aims at 0.75; the ratio is lower where dt is capped by (or snapped to divide) the output "
@@ -293,6 +303,13 @@ def section_sweep(quick: bool, log) -> tuple[str, list[dict]]:
     return text, rows
 
 
+def _cpu_of(peer_rows: list[dict], f: dict, tgt: float) -> float:
+    """CPU time of the peer run that bench_peers.frontier picked (by wall) for this target."""
+    ok = [r for r in peer_rows if r["peer"] == f["peer"] and r["case"] == f["case"] and r.get("complete")
+          and r["e_max"] <= tgt]
+    return min(ok, key=lambda r: r["wall_s"])["cpu_s"]
+
+
 def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[str]]:
     lines = []
     ours_best = {f["case"]: f for f in front if f["variant"] == "best"}
@@ -311,9 +328,10 @@ def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[
             elif ow is None:
                 ratio = f"ours not reached (best {_pct(o['best_e_max'])}); peer {_s(pw)}"
             else:
-                ratio = f"**{pw / ow:.3g}x** faster ({_s(pw)} vs {_s(ow)})"
+                oc, pc = o[f"cpu_{tgt:g}"], _cpu_of(peer_rows, f, tgt)
+                ratio = f"**{pw / ow:.3g}x** ({_s(pw)} vs {_s(ow)}; CPU {pc / oc:.3g}x)"
             body.append([f["peer"], f["case"], f"<= {tgt:.1%}", ratio])
-    t = _table(["peer", "case", "target", "peer wall / ours"], body)
+    t = _table(["peer", "case", "target", "peer wall / ours (same run)"], body)
     # Analytic vs MuJoCo (default design: calibrated N = 16) on the cases both sections ran.
     an = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (cold)"}
     anw = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (warm)"}

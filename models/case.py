@@ -326,35 +326,40 @@ _PHYSICAL_TABLES = ("pipette", "fill", "medium", "membrane", "excitation")
 _ALL_TABLES = ("case", *_PHYSICAL_TABLES, "scaled", "output", "mujoco", "holder", "pulse")
 
 
-def bundled_dir() -> pathlib.Path:
-    return pathlib.Path(str(resources.files("icsi_pipette.models") / "cases"))
+def bundled_dir(folder: str = "cases") -> pathlib.Path:
+    """A folder of TOML files shipped with the package (models/cases, models/sweeps)."""
+    return pathlib.Path(str(resources.files("icsi_pipette.models") / folder))
 
 
-def bundled_cases() -> list[str]:
-    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
+def bundled_cases(folder: str = "cases") -> list[str]:
+    return sorted(p.stem for p in bundled_dir(folder).glob("*.toml"))
 
 
-def resolve(spec: str | pathlib.Path) -> pathlib.Path:
-    """A case path, or the name of a bundled case (`fig5_mercury`)."""
+def resolve(spec: str | pathlib.Path, folder: str = "cases", what: str = "case") -> pathlib.Path:
+    """A path, or the name of a bundled file (`fig5_mercury`) in models/<folder>."""
     p = pathlib.Path(spec)
     if p.is_file():
         return p
-    q = bundled_dir() / f"{spec}.toml"
+    q = bundled_dir(folder) / f"{spec}.toml"
     if q.is_file():
         return q
-    raise CaseError(f"{spec}: no such case file or bundled case (bundled: {', '.join(bundled_cases())})")
+    raise CaseError(f"{spec}: no such {what} file or bundled {what} (bundled: {', '.join(bundled_cases(folder))})")
+
+
+def read_toml(path: pathlib.Path) -> dict[str, Any]:
+    """Parse a TOML file; a syntax or read error is one CaseError line naming the file."""
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{path}: not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CaseError(f"{path}: cannot read: {e}") from None
 
 
 def load(spec: str | pathlib.Path) -> Case:
     """Read and validate a case file (path or bundled name)."""
     path = resolve(spec)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise CaseError(f"{path}: not valid TOML: {e}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise CaseError(f"{path}: cannot read: {e}") from None
-    return from_dict(data, where=str(path), name=path.stem, base_dir=path.parent)
+    return from_dict(read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
 
 
 def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case",

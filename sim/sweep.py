@@ -41,8 +41,6 @@ import os
 import pathlib
 import sys
 import time
-import tomllib
-from importlib import resources
 from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
@@ -150,35 +148,14 @@ class Sweep:
         return cols
 
 
-def bundled_dir() -> pathlib.Path:
-    return pathlib.Path(str(resources.files("icsi_pipette.models") / "sweeps"))
-
-
 def bundled_sweeps() -> list[str]:
-    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
-
-
-def resolve(spec: str | os.PathLike) -> pathlib.Path:
-    """A sweep path, or the name of a bundled sweep (`fig7a`)."""
-    p = pathlib.Path(spec)
-    if p.is_file():
-        return p
-    q = bundled_dir() / f"{spec}.toml"
-    if q.is_file():
-        return q
-    raise CaseError(f"{spec}: no such sweep file or bundled sweep (bundled: {', '.join(bundled_sweeps())})")
+    return case_mod.bundled_cases("sweeps")
 
 
 def load(spec: str | os.PathLike) -> Sweep:
     """Read and validate a sweep file (path or bundled name), every point included."""
-    path = resolve(spec)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise CaseError(f"{path}: not valid TOML: {e}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise CaseError(f"{path}: cannot read: {e}") from None
-    return from_dict(data, where=str(path), name=path.stem, base_dir=path.parent)
+    path = case_mod.resolve(spec, "sweeps", "sweep")
+    return from_dict(case_mod.read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
 
 
 def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "sweep",
@@ -212,9 +189,9 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
         raise CaseError(f"{where}: [vary]: {n_points} points (accepted: <= {MAX_POINTS})")
 
     try:
-        base_data = tomllib.loads(base.read_text())
-    except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError) as e:
-        raise CaseError(f"{where}: sweep.base: cannot read {base}: {' '.join(str(e).split())}") from None
+        base_data = case_mod.read_toml(base)
+    except CaseError as e:
+        raise CaseError(f"{where}: sweep.base: {' '.join(str(e).split())}") from None
     base_data.pop("case", None)  # name and description do not change a result
     for path in unset:
         _unset(base_data, path, f"{where}: sweep.unset: {path}")

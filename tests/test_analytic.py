@@ -119,15 +119,20 @@ def test_adjoint_boundary_conditions():
     assert np.max(np.abs(y[3][:, 1] + a2 * y[1][:, 1] - g.phi * y[0][:, 1]) / scale) < 1e-10
 
 
-def _harmonic_tip(g: Groups, om: float) -> complex:
-    """Steady response W(1) to w(0,t) = e^{i om t}: a direct 4x4 solve in exponentials."""
+def _harmonic_shape(g: Groups, om: float, x: np.ndarray) -> np.ndarray:
+    """Steady shape W(x) for w(0,t) = e^{i om t} (complex): a direct 4x4 solve in exponentials."""
     c = -om**2 + 1j * g.kappa * om
     disc = np.sqrt(g.zeta**2 - 4 * g.lam * c + 0j)
     s = np.sqrt(np.array([(-g.zeta + disc) / (2 * g.lam), (-g.zeta - disc) / (2 * g.lam)]))
     s = np.concatenate([s, -s])
     row = lambda x, k: s**k * np.exp(s * x)  # noqa: E731
     A = np.array([row(0, 0), row(0, 1), row(1, 2), row(1, 3) - g.phi * row(1, 0)])
-    return complex(np.exp(s) @ np.linalg.solve(A, np.array([1, 0, 0, 0], complex)))
+    return np.exp(np.outer(x, s)) @ np.linalg.solve(A, np.array([1, 0, 0, 0], complex))
+
+
+def _harmonic_tip(g: Groups, om: float) -> complex:
+    """Steady response W(1) to w(0,t) = e^{i om t}."""
+    return complex(_harmonic_shape(g, om, np.array([1.0]))[0])
 
 
 def test_adjoint_expansion_matches_direct_harmonic_solution_paper_projection_does_not():
@@ -209,17 +214,6 @@ def test_pinned_tip_does_not_move_and_smooth_onset_converges():
     assert np.max(np.abs(an.trace(c, count=60).w_star)) < 1e-13  # X_n(1) = f(1) = 0
     mid = an.trace(c, station=0.5, count=60)
     assert mid.meta["time_method"] == "closed_form" and np.max(np.abs(mid.w_star)) > 0.1
-
-
-def _harmonic_shape(g: Groups, om: float, x: np.ndarray) -> np.ndarray:
-    """Steady shape W(x) for w(0,t) = e^{i om t} (complex), by the same direct solve."""
-    c = -om**2 + 1j * g.kappa * om
-    disc = np.sqrt(g.zeta**2 - 4 * g.lam * c + 0j)
-    s = np.sqrt(np.array([(-g.zeta + disc) / (2 * g.lam), (-g.zeta - disc) / (2 * g.lam)]))
-    s = np.concatenate([s, -s])
-    row = lambda x, k: s**k * np.exp(s * x)  # noqa: E731
-    A = np.array([row(0, 0), row(0, 1), row(1, 2), row(1, 3) - g.phi * row(1, 0)])
-    return np.exp(np.outer(x, s)) @ np.linalg.solve(A, np.array([1, 0, 0, 0], complex))
 
 
 def test_vacuum_undamped_response_is_particular_plus_free_modes():

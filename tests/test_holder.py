@@ -154,13 +154,14 @@ def test_no_holder_table_keeps_the_prescribed_case(mercury):
 def test_cli_trace_method_holder(tmp_path):
     # `pipette trace --method holder` on a physical case with [holder] and [pulse] tables
     from icsi_pipette import cli
-    from icsi_pipette.trace import read_csv
 
     text = (case.resolve("fig5_mercury").read_text() +
             '\n[holder]\nmass = 1e-6\n\n[pulse]\nshape = "rectangular"\nwidth = 2e-5\npeak_force = 1.0\n')
     path = tmp_path / "h.toml"
     path.write_text(text)
     assert cli.main(["trace", str(path), "--method", "holder", "--out", str(tmp_path / "h.csv")]) == 0
-    cols = read_csv(tmp_path / "h.csv")
-    assert np.max(np.abs(cols["base_star"])) > 0  # the pulse moved the shoulder (no prescribed history)
+    lines = [x for x in (tmp_path / "h.csv").read_text().splitlines() if not x.startswith("#")]
+    header = lines[0].split(",")
+    rows = np.array([[float(v) for v in x.split(",")] for x in lines[1:]])
+    assert np.max(np.abs(rows[:, header.index("base_star")])) > 0.1  # the pulse moved the shoulder
     assert cli.main(["trace", "fig5_mercury", "--method", "holder", "--out", str(tmp_path / "x.csv")]) == 2
