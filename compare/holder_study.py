@@ -16,6 +16,7 @@ import json
 import math
 import pathlib
 import time
+import tomllib
 
 import numpy as np
 
@@ -32,6 +33,16 @@ def resonant(c: cases.Case) -> cases.Case:
     """c with lam tuned so that the free tip's first mode sits at f0 (omega_1* = 2 pi)."""
     lam = (2 * math.pi / K1**2) ** 2
     return c.replace(groups=dataclasses.replace(c.groups, lam=lam), name=f"{c.name}_resonant")
+
+
+DEFAULT_PULSE_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury")
+
+
+def with_defaults(name: str) -> cases.Case:
+    """The bundled physical case with empty [holder] and [pulse] tables: the documented defaults."""
+    path = cases.resolve(name)
+    data = tomllib.loads(path.read_text()) | {"holder": {}, "pulse": {}}
+    return cases.from_dict(data, where=str(path), name=name, base_dir=path.parent)
 
 
 def study_cases() -> list[cases.Case]:
@@ -76,8 +87,9 @@ def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
         a = analytic.trace(c)
         tr["prescribed"] = {"w_star": a.w_star, "base_star": a.base_star}
         out["traces"][c.name] = {"t_star": a.t_star, **tr}
-    # (3) pulse width and shape, same lateral impulse
+    # (3) pulse width and shape, same lateral impulse; the physical defaults against the impulsive start
     out["pulse"] = sim_holder.pulse_study(m5, widths, shapes=shapes)
+    out["default_pulse"] = [sim_holder.finite_pulse_study(with_defaults(n)) for n in DEFAULT_PULSE_CASES]
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -86,7 +98,8 @@ def summary(data: dict) -> dict:
     """The JSON-able numbers (no traces)."""
     return {
         "shoulder": {k: {"fit": v["fit"], "t0_design": v["t0"]} for k, v in data["shoulder"].items()},
-        "cases": data["cases"], "pulse": data["pulse"], "wall_s": data["wall_s"],
+        "cases": data["cases"], "pulse": data["pulse"], "default_pulse": data["default_pulse"],
+        "wall_s": data["wall_s"],
     }
 
 

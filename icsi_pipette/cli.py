@@ -70,12 +70,12 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
-    from icsi_pipette.trace import write_csv
+    from icsi_pipette.trace import write_columns
 
     c = _case(args.case)
     tr = _load(TRACE[args.method])(c, station=args.station)
     meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
-    write_csv(args.out, tr.columns(c), comments=meta)
+    write_columns(args.out, tr.columns(c), meta)
     print(json.dumps(meta, indent=2, default=float))
     return 0
 
@@ -171,7 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("case")
     s.add_argument("--method", choices=sorted(TRACE), default="analytic")
     s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
-    s.add_argument("--out", required=True, help="CSV file to write")
+    s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns)")
     s.set_defaults(func=cmd_trace)
 
     s = sub.add_parser("sweep", help="run a parameter sweep: one CSV row per point, and a plot")

@@ -70,9 +70,25 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray], comments:
     atomic_write(path, write)
 
 
+def write_columns(path: str | os.PathLike, columns: dict[str, np.ndarray], meta: dict[str, Any] | None = None) -> None:
+    """CSV (meta as '# key: value' lines) or, for a .npz path, one array per column plus `meta` (JSON)."""
+    if pathlib.Path(path).suffix.lower() != ".npz":
+        return write_csv(path, columns, comments=meta)
+    arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+    arrays["meta"] = np.array(json.dumps(meta or {}, default=float))
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:  # a file object: np.savez would append .npz to a name
+            np.savez(fh, **arrays)
+
+    atomic_write(path, write)
+
+
 def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    arr = np.genfromtxt(path, delimiter=",", names=True, comments="#")
-    return {n: np.atleast_1d(arr[n]) for n in arr.dtype.names}
+    """Columns of a CSV written by write_csv (its '# key: value' lines skipped)."""
+    lines = [ln for ln in pathlib.Path(path).read_text().splitlines() if not ln.startswith("#")]
+    names = lines[0].split(",")
+    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    return {n: data[:, i] for i, n in enumerate(names)}
 
 
 @dataclasses.dataclass(frozen=True)

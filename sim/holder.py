@@ -259,3 +259,31 @@ def coupled_root(case: Case, *, mass_ratio: float, segments: int | None = None) 
         if abs(step) < 1e-13 * abs(s):
             break
     return s
+
+
+def delayed(t: np.ndarray, w: np.ndarray, t0: float) -> np.ndarray:
+    """w(t - t0) on the grid t (S,) (0 before t0; cubic interpolation): a trace started at t0."""
+    from scipy.interpolate import CubicSpline
+
+    return np.where(t >= t0, CubicSpline(t, w)(np.clip(t - t0, 0.0, None)), 0.0)
+
+
+def finite_pulse_study(case: Case, *, late_from: float = 1.0) -> dict:
+    """The case's own [holder]/[pulse] (e.g. the defaults: 10 us half-sine) against the paper's
+    impulsive start: e_max of the tip against the prescribed analytic trace as is ("raw"), delayed by
+    the pulse's effective start t0 ("delayed"), and the delayed one for t* > late_from ("late"); and
+    the ideal impulse on the same holder ("impulse": the holder's mass effect alone)."""
+    from icsi_pipette.compare import analytic
+
+    an = analytic.trace(case)
+    tr = trace(case, linear=True)
+    imp = trace(with_holder(case.replace(pulse=None), mass_ratio=case.holder.mass_ratio), linear=True)
+    t, t0 = an.t_star, tr.meta["t0_star"]
+    sh = delayed(t, an.w_star, t0)
+    scale, scale_sh = np.max(np.abs(an.w_star)), np.max(np.abs(sh))
+    return {"case": case.name, "mass_ratio": case.holder.mass_ratio, "t0_star": t0,
+            "peak_axial_force_n": tr.meta.get("peak_axial_force_n"), "axial_impulse_ns": tr.meta.get("axial_impulse_ns"),
+            "raw": float(np.max(np.abs(tr.w_star - an.w_star)) / scale),
+            "delayed": float(np.max(np.abs(tr.w_star - sh)) / scale_sh),
+            "late": float(np.max(np.abs((tr.w_star - sh)[t > late_from])) / scale_sh),
+            "impulse": float(np.max(np.abs(imp.w_star - an.w_star)) / scale)}

@@ -214,3 +214,22 @@ def test_cli_groups_json():
     c = case.from_dict(data)
     assert c.groups.psi == pytest.approx(0.45 / 6000.0)  # psi = k_L/(mu_L f0)
     assert math.isfinite(c.groups.as_dict()["psi"])
+
+
+def test_cli_trace_writes_named_columns_in_csv_and_npz(tmp_path):
+    from icsi_pipette.trace import read_csv
+
+    csv, npz = tmp_path / "t.csv", tmp_path / "t.npz"
+    assert cli.main(["trace", "fig4_mercury", "--out", str(csv)]) == 0
+    assert cli.main(["trace", "fig4_mercury", "--out", str(npz)]) == 0
+    cols, arr = read_csv(csv), np.load(npz)
+    assert set(cols) == {"t_star", "w_star", "base_star", "t_s", "base_m", "w_m"}
+    for k in cols:  # the same numbers either way (CSV keeps 11 significant digits)
+        assert np.allclose(cols[k], arr[k], rtol=1e-9, atol=1e-300)
+    assert json.loads(str(arr["meta"]))["method"] == "analytic"
+    c = case.load("fig4_mercury")
+    assert np.allclose(cols["w_m"], cols["w_star"] * c.physical.amplitude)
+    assert np.allclose(cols["t_s"], cols["t_star"] / c.physical.frequency)
+    # a scaled case has no seconds or metres
+    assert cli.main(["trace", "fig4_mercury_scaled", "--out", str(csv)]) == 0
+    assert set(read_csv(csv)) == {"t_star", "w_star", "base_star"}
