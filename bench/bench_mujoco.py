@@ -29,6 +29,7 @@ from icsi_pipette.sim import run as sim_run
 SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
 SCAN_SEGMENTS = (10, 16, 24, 32, 48, 64, 80)
 VARIANTS = ("plain", "calibrated")
+LINEAR_SEGMENTS = (16, 24, 32)  # the calibrated chain with linear kinematics (`high` fidelity's), full scan
 TARGETS = (0.02, 0.005)
 SHORT_S = 0.5  # runs shorter than this are repeated (min of 3): timer noise and scheduling
 SKIP_AFTER_S = 60.0  # a (case, variant) whose last run took longer stops its N ladder (full run < 15 min)
@@ -81,11 +82,13 @@ def _clear_caches() -> None:
         pass
 
 
-def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None = None) -> dict:
+def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None = None,
+          linear: bool | None = None) -> dict:
     """One MuJoCo run of `c` with N = segments: wall (perf_counter) and CPU (process_time) of
     sim.run.trace including design, calibration and model build (caches cleared), min over repeats
     (repeat None: 1, or 3 when the first run is shorter than SHORT_S); e_max etc. against `ref`;
-    the design's omega_max and stability limit 2/omega_max (with drag) and dt / limit."""
+    the design's omega_max and stability limit 2/omega_max (with drag) and dt / limit. linear: the
+    kinematics (None: the fidelity's, geometric at default); linear rows are labelled '<variant> linear'."""
     cc = c.replace(mujoco=dataclasses.replace(c.mujoco, segments=segments))
     walls, cpus, tr = [], [], None
     with chain_variant(variant):
@@ -94,7 +97,7 @@ def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None 
         while i < n_rep:
             _clear_caches()
             t0, p0 = time.perf_counter(), time.process_time()
-            tr = sim_run.trace(cc, progress=False)
+            tr = sim_run.trace(cc, progress=False, linear=linear)
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - p0)
             i += 1
@@ -103,7 +106,8 @@ def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None 
         des = pipette.design(cc)
     res = metrics.compare(ref, tr)
     wall = min(walls)
-    return {"case": c.name, "variant": variant, "N": tr.meta["segments"], "dt": tr.meta["timestep_star"],
+    label = f"{variant} linear" if tr.meta.get("kinematics") == "linear" else variant
+    return {"case": c.name, "variant": label, "N": tr.meta["segments"], "dt": tr.meta["timestep_star"],
             "steps": tr.meta["steps"], "periods": c.periods, "wall_s": wall, "cpu_s": min(cpus), "repeats": len(walls),
             "steps_per_s": tr.meta["steps"] / wall, "e_max": res["e_max"], "rms": res["rms"],
             "tracking": tr.meta["tracking_error"], "calibration": tr.meta.get("calibration", ""),
@@ -112,13 +116,16 @@ def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None 
 
 
 def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: tuple[int, ...] | None = None,
-        variants: tuple[str, ...] = VARIANTS, log=None) -> list[dict]:
+        variants: tuple[str, ...] = VARIANTS, linear_segments: tuple[int, ...] | None = None, log=None) -> list[dict]:
     """The scan N x {plain, calibrated} per case, default fidelity (geometric kinematics: the true
-    a0/L, as the peers run). quick: fig5_mercury, N = 10, 16, 24. A (case, variant) whose last run
-    exceeded SKIP_AFTER_S gets a `skipped` row for the larger N."""
+    a0/L, as the peers run), then the calibrated chain with linear kinematics (the `high`
+    fidelity's: the linear PDE of the reference, without the large-rotation floor) at
+    linear_segments. quick: fig5_mercury, N = 10, 16, 24 (linear: 16). A (case, variant) whose
+    last run exceeded SKIP_AFTER_S gets a `skipped` row for the larger N."""
     rows: list[dict] = []
     cases = cases or (("fig5_mercury",) if quick else SCAN_CASES)
     segments = segments or ((10, 16, 24) if quick else SCAN_SEGMENTS)
+    linear_segments = linear_segments if linear_segments is not None else ((16,) if quick else LINEAR_SEGMENTS)
     for name in cases:
         c = case.load(name)
         ref = analytic.trace(c)
@@ -133,17 +140,24 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: 
                 rows.append(r)
                 if log:
                     log(_scan_line(r))
+        for n in linear_segments:
+            r = point(c, ref, segments=n, variant="calibrated", linear=True)
+            rows.append(r)
+            if log:
+                log(_scan_line(r))
     return rows
 
 
 def frontier(rows: list[dict], targets: tuple[float, ...] = TARGETS) -> list[dict]:
-    """Per case and variant (and 'best' over both): the least wall time among runs with
-    e_max <= target, with the run's N, and the best e_max seen."""
+    """Per case and variant (and 'best' over the geometric-kinematics variants, the ones matched to
+    the peers' true amplitude): the least wall time among runs with e_max <= target, with the
+    run's N, and the best e_max seen."""
     out = []
     done = [r for r in rows if "e_max" in r]
     for name in dict.fromkeys(r["case"] for r in done):
         for variant in (*dict.fromkeys(r["variant"] for r in done if r["case"] == name), "best"):
-            mine = [r for r in done if r["case"] == name and (variant == "best" or r["variant"] == variant)]
+            mine = [r for r in done if r["case"] == name and (r["variant"] == variant or (
+                variant == "best" and r["kinematics"] != "linear"))]
             entry = {"case": name, "variant": variant, "best_e_max": min(r["e_max"] for r in mine)}
             for tgt in targets:
                 ok = [r for r in mine if r["e_max"] <= tgt]
@@ -156,7 +170,7 @@ def frontier(rows: list[dict], targets: tuple[float, ...] = TARGETS) -> list[dic
 
 
 def _scan_line(r: dict) -> str:
-    return (f"{r['case']:<13} {r['variant']:<10} N={r['N']:<3} dt={r['dt']:.3g} steps={r['steps']} "
+    return (f"{r['case']:<13} {r['variant']:<17} N={r['N']:<3} dt={r['dt']:.3g} steps={r['steps']} "
             f"wall={r['wall_s']:.3f}s e_max={r['e_max']:.3%}")
 
 

@@ -3,8 +3,9 @@
     .venv/bin/python bench/bench_solvers.py
 
 Analytic: compare/analytic.py with 60 modes on the case's 3001-sample grid, min of repeats, once
-with its caches cleared before every call (cold) and once after a first call (warm: the analytic
-module memoises the time factors of a repeated case, so this is a cache hit).
+with its caches cleared before every call (cold), once with only the time factors cleared (eigen
+cached: a new base motion or grid for known groups) and once after a first call (warm: the
+analytic module memoises the time factors of a repeated case, so this is a cache hit).
 Numeric: compare/numeric.py at a coarse and at the default resolution (no caches to warm).
 Accuracy: e_max against the analytic trace with its automatic mode count (truncation <= 1e-4).
 Writes nothing. Runs single-threaded BLAS unless OPENBLAS_NUM_THREADS is set: on the shared
@@ -62,9 +63,12 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, repeat: in
         common = {"case": name, "samples": c.samples, "ref_modes": ref.meta.get("modes")}
         cold, tr60 = _best(lambda: analytic.trace(c, count=60), repeat, before=_clear_analytic_caches)
         analytic.trace(c, count=60)
+        eig, _ = _best(lambda: analytic.trace(c, count=60), repeat, before=analytic._time_factors.cache_clear)
         warm, _ = _best(lambda: analytic.trace(c, count=60), repeat)
         e60 = metrics.compare(ref, tr60)["e_max"]
         rows.append({**common, "solver": "analytic (cold)", "resolution": "60 modes", "wall_s": cold, "e_max": e60})
+        rows.append({**common, "solver": "analytic (eigen cached)", "resolution": "60 modes", "wall_s": eig,
+                     "e_max": e60})
         rows.append({**common, "solver": "analytic (warm)", "resolution": "60 modes", "wall_s": warm, "e_max": e60})
         for ne, p in (COARSE, (numeric.DEFAULT_ELEMENTS, numeric.DEFAULT_DEGREE)):
             dt, tr = _best(lambda: numeric.trace(c, elements=ne, degree=p), repeat)
@@ -80,7 +84,7 @@ def main() -> None:
     print(_row(["---"] * 5))
     for r in rows:
         ms = r["wall_s"] * 1e3
-        print(_row([r["case"], r["solver"], r["resolution"], f"{ms:.3f}" if "warm" in r["solver"] else
+        print(_row([r["case"], r["solver"], r["resolution"], f"{ms:.3f}" if "warm" in r["solver"] or "eigen" in r["solver"] else
                     (f"{ms:.1f}" if "cold" in r["solver"] else f"{ms:.0f}"), f"{r['e_max']:.1e}"]))
     last = rows[-1]
     print(f"\n{last['samples']} samples per trace; min of {REPEAT} runs; reference: analytic, automatic mode count "

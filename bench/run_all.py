@@ -126,7 +126,9 @@ def section_solvers(quick: bool, log) -> tuple[str, str, list[dict]]:
                 [[r["case"], r["solver"], r["samples"], f"{r['wall_s'] * 1e3:.3g}",
                   "yes" if r["wall_s"] < 0.01 else "no", f"{r['e_max']:.1e}"] for r in an])
     t1 += ("\n\n60 modes on the case's grid; cold: the analytic module's caches (eigen-solution, time factors) "
-           "cleared before every call; warm: a repeated case (cache hit). Min of 3. Reference: the analytic "
+           "cleared before every call (eigen-solve included); eigen cached: only the time factors cleared (new base "
+           "motion or grid, known groups: the closed-form time response and the modal sum); warm: a repeated case "
+           "(cache hit). Min of 3. Reference: the analytic "
            f"trace with its automatic mode count ({an[0]['ref_modes']} modes for {an[0]['case']}).")
     t2 = _table(["case", "resolution", "DOFs", "wall [ms]", "e_max vs analytic"],
                 [[r["case"], f"{r['elements']} el. x degree {r['degree']}", r["dofs"], f"{r['wall_s'] * 1e3:.0f}",
@@ -149,7 +151,7 @@ def section_mujoco(quick: bool, log) -> tuple[str, list[dict], list[dict]]:
     t = _table(["case", "chain", "N", "dt*", "steps", "wall [s]", "steps/s", "e_max", "dt / limit", "runs"], body)
     front = bench_mujoco.frontier(rows)
     tf = _table(["case", "chain", "best e_max", "wall to <= 2 %", "run", "wall to <= 0.5 %", "run"],
-                [[f["case"], f["variant"], _pct(f["best_e_max"]), _s(f["wall_0.02"]), f["run_0.02"] or "-",
+                [[f["case"], "**best (geometric)**" if f["variant"] == "best" else f["variant"], _pct(f["best_e_max"]), _s(f["wall_0.02"]), f["run_0.02"] or "-",
                   _s(f["wall_0.005"]), f["run_0.005"] or "-"] for f in front])
     odd = []
     for name in dict.fromkeys(r["case"] for r in rows):
@@ -161,7 +163,9 @@ def section_mujoco(quick: bool, log) -> tuple[str, list[dict], list[dict]]:
                                f"{_pct(r1['e_max'])} at N = {r1['N']}")
     note = ("\n\n**e_max not decreasing with N** (flagged where it rises by > 5 %): " + "; ".join(odd) + "."
             if odd else "\n\ne_max decreases (or plateaus within 5 %) with N on every case and chain.")
-    text = (t + note + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run), "
+    text = (t + note + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run; "
+            "`calibrated linear`: the same chain with linear kinematics, displacements x 0.01 as the `high` fidelity "
+            "runs, i.e. the linear PDE of the reference without the chain's large-rotation effect), "
             "automatic dt (0.75 x the stability limit, snapped to divide the output interval 0.002), 6 periods, "
             "3001 samples. wall: sim.run.trace including design, calibration (caches cleared) and model build; "
             "steps/s = steps / wall. e_max = max|w_mj - w_an| / max|w_an| at the tip. `runs`: min of that many.\n\n"
@@ -218,7 +222,7 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
     # dt against the limit 2/omega_max (with the drag: sqrt(4 - 2 c dt)/omega_max), from pipette.design.
     lim = []
     for name in dict.fromkeys(r["case"] for r in done):
-        for variant in bench_mujoco.VARIANTS:
+        for variant in dict.fromkeys(r["variant"] for r in done):
             rs = [r for r in done if r["case"] == name and r["variant"] == variant]
             if rs:
                 ratios = [r["dt_over_limit"] for r in rs]
@@ -335,14 +339,17 @@ def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[
     # Analytic vs MuJoCo (default design: calibrated N = 16) on the cases both sections ran.
     an = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (cold)"}
     anw = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (warm)"}
+    ane = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (eigen cached)"}
     cost = []
     for r in mj_rows:
         if r.get("variant") == "calibrated" and r.get("N") == 16 and "e_max" in r and r["case"] in an:
             a, w = an[r["case"]]["wall_s"], anw[r["case"]]["wall_s"]
+            e = ane[r["case"]]["wall_s"]
             cost.append([r["case"], f"{r['wall_s']:.3g} s ({_pct(r['e_max'])})", f"{a * 1e3:.3g} ms",
-                         f"{r['wall_s'] / a:.0f}x", f"{w * 1e3:.3g} ms", f"{r['wall_s'] / w:.0f}x"])
-    t2 = _table(["case", "MuJoCo N = 16 calibrated", "analytic cold", "MuJoCo / cold", "analytic warm",
-                 "MuJoCo / warm"], cost)
+                         f"{r['wall_s'] / a:.0f}x", f"{e * 1e3:.3g} ms", f"{r['wall_s'] / e:.0f}x",
+                         f"{w * 1e3:.3g} ms", f"{r['wall_s'] / w:.0f}x"])
+    t2 = _table(["case", "MuJoCo N = 16 calibrated", "analytic cold", "MuJoCo / cold", "analytic eigen cached",
+                 "MuJoCo / eigen cached", "analytic warm", "MuJoCo / warm"], cost)
     goal = []
     for name, o in ours_best.items():
         w = o["wall_0.02"]

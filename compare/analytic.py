@@ -28,6 +28,7 @@ import scipy.linalg as sla
 from scipy import signal
 
 from icsi_pipette.errors import PipetteError
+from icsi_pipette.models import units
 from icsi_pipette.models.case import BaseMotion, Case, Groups
 from icsi_pipette.trace import Mode, Trace
 
@@ -280,9 +281,14 @@ class EigenSolution:
         return np.einsum("mpj,mj->mp", _basis(self.a, self.b, np.atleast_1d(x), derivative), c)
 
     def coefficients(self, projection: str) -> np.ndarray:
-        if projection not in PROJECTIONS:
-            raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
+        """gamma_n (M,) of the adjoint projection, or the paper's int f X_n / int X_n^2."""
+        _check_projection(projection)
         return self.gamma if projection == "adjoint" else self.gamma_paper
+
+
+def _check_projection(projection: str) -> None:
+    if projection not in PROJECTIONS:
+        raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
 
 
 def _null_vectors(a: np.ndarray, alpha2: float, phi: float, tip: str, adjoint: bool) -> np.ndarray:
@@ -306,8 +312,10 @@ def _gauss(a_max: float) -> tuple[np.ndarray, np.ndarray]:
 def _check_groups(groups: Groups) -> None:
     if not (groups.lam > 0 and math.isfinite(groups.lam)):
         raise PipetteError(f"lam = {groups.lam}: accepted: > 0")
-    if groups.zeta < 0 or groups.kappa < 0 or groups.phi < 0:
-        raise PipetteError("zeta, kappa, phi: accepted: >= 0")
+    for name in ("zeta", "kappa", "phi"):
+        v = getattr(groups, name)
+        if not (0 <= v < math.inf):  # written so that NaN fails too
+            raise PipetteError(f"{name} = {v}: accepted: finite and >= 0")
     if groups.tip not in ("free", "spring", "pinned"):
         raise PipetteError(f"tip = {groups.tip!r}: accepted: free, spring, pinned")
 
@@ -487,6 +495,10 @@ def _is_closed_form(base: BaseMotion) -> bool:
     return base.kind == "decaying_sine" and base.onset == "impulsive"
 
 
+def _default_time_method(base: BaseMotion) -> str:
+    return "closed_form" if _is_closed_form(base) else "convolution"
+
+
 @functools.lru_cache(maxsize=32)
 def _time_factors(omega_key: tuple[float, ...], kappa: float, base: BaseMotion, periods: float, samples: int,
                   weights_key: tuple[float, ...], method: str) -> tuple[np.ndarray, dict[str, Any]]:
@@ -555,7 +567,7 @@ def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_st
     t = case.time_grid()
     if t.size < 2:
         raise PipetteError("samples: accepted: >= 2")
-    method = time_method or ("closed_form" if _is_closed_form(base) else "convolution")
+    method = time_method or _default_time_method(base)
     if method not in ("closed_form", "convolution") or (method == "closed_form" and not _is_closed_form(base)):
         raise PipetteError(f"time_method = {time_method!r}: accepted: convolution, or closed_form for an "
                            "impulsive decaying sine")
@@ -571,9 +583,7 @@ def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_st
         return w, info
 
     if count is not None:
-        if not 1 <= count <= 2000:
-            raise PipetteError(f"count = {count}: accepted: 1 to 2000")
-        e, n = eigen(g, count), count
+        e, n = eigen(g, count), count  # eigen checks the count
         bounds = _mode_bounds(e, e.coefficients(projection), xs, base, case.periods, g.kappa)
     else:  # bounds from up to 2n modes (beyond: an n^-3 extrapolation), n raised until the tail fits
         e, n = eigen(g, 2 * MIN_MODES), MIN_MODES
@@ -610,8 +620,7 @@ def trace(case: Case, *, station: float = 1.0, count: int | None = None, project
     ("closed_form" | "convolution"), projection, convolution_error (convolution path).
     time_method None picks closed_form for the impulsive decaying sine, else convolution."""
     station = _check_station(station)
-    if projection not in PROJECTIONS:
-        raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
+    _check_projection(projection)  # before any eigen-solve
     x = np.array([station])
     ref = station if not (case.groups.tip == "pinned" and station == 1.0) else 0.5
     w, meta = _solve(case, x, count, projection, ref, time_method)
@@ -649,19 +658,23 @@ def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dic
     e = eigen(g, count)
     coeff = e.coefficients(projection)
     tipx = e.shapes(np.ones(1))[:, 0]
-    method = "closed_form" if _is_closed_form(case.base) else "convolution"
+    method = _default_time_method(case.base)
     R, _ = _time_factors(tuple(e.omega.tolist()), g.kappa, case.base, case.periods, case.samples,
                          tuple((coeff * tipx).tolist()), method)
-    amp = np.max(np.abs(coeff[:, None] * tipx[:, None] * R), axis=1)
-    return {"n": np.arange(1, count + 1), "omega": e.omega.copy(), "ratio": e.omega / e.omega[0], "amplitude": amp}
+    return _spectrum_table(e, np.max(np.abs(coeff[:, None] * tipx[:, None] * R), axis=1))
 
 
 def step_spectrum(groups: Groups, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
     """Per mode: omega, omega/omega_1 and |gamma_n X_n(1)|, the amplitude of mode n in the unit step
     response u(1, t) (in vacuum its oscillation amplitude; units of a0)."""
     e = eigen(groups, count)
-    amp = np.abs(e.coefficients(projection) * e.shapes(np.ones(1))[:, 0])
-    return {"n": np.arange(1, count + 1), "omega": e.omega.copy(), "ratio": e.omega / e.omega[0], "amplitude": amp}
+    return _spectrum_table(e, np.abs(e.coefficients(projection) * e.shapes(np.ones(1))[:, 0]))
+
+
+def _spectrum_table(e: EigenSolution, amplitude: np.ndarray) -> dict[str, np.ndarray]:
+    """{"n", "omega", "ratio" (omega_n / omega_1), "amplitude"}, each (M,)."""
+    return {"n": np.arange(1, e.omega.size + 1), "omega": e.omega.copy(), "ratio": e.omega / e.omega[0],
+            "amplitude": amplitude}
 
 
 def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
@@ -678,13 +691,13 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     if g.tip == "spring":
         tr = trace(case, station=1.0, count=count)
         if p is not None:
-            return {"t_star": t, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
+            return {"t_star": t, "force": units.spring_force(case, tr.w_star), "unit": "N", "meta": tr.meta}
         return {"t_star": t, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}
     # pinned: w'''(1,t) = f'''(1) b - sum gamma_n X_n'''(1) R_n; converges only if b'(0+) = 0 (docs)
     n = count or MAX_MODES
     e = eigen(g, n)
     d3 = e.shapes(np.ones(1), derivative=3)[:, 0]
-    method = "closed_form" if _is_closed_form(case.base) else "convolution"
+    method = _default_time_method(case.base)
     R, info = _time_factors(tuple(e.omega.tolist()), g.kappa, case.base, case.periods, case.samples,
                             tuple((e.gamma * d3).tolist()), method)
     f3 = float(steady_shape(g, np.ones(1), derivative=3)[0])
@@ -694,6 +707,5 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     peak = max(float(np.max(np.abs(w3))), 1e-300)
     meta = {"modes": n, "series_change_half_modes": float(np.max(np.abs(w3 - half)) / peak), **info}
     if p is not None:
-        scale = p.bending_stiffness * p.amplitude / p.length**3
-        return {"t_star": t, "force": scale * w3, "unit": "N", "meta": meta}
+        return {"t_star": t, "force": units.tip_reaction(case, w3), "unit": "N", "meta": meta}
     return {"t_star": t, "force": w3, "unit": "EI a0/L^3", "meta": meta}

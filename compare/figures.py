@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from icsi_pipette.models import case as cases
+from icsi_pipette.models import units
 
 FIG4_INSTANTS = (1.0, 1.125, 1.25, 1.375, 1.5, 1.625, 1.75)  # Fig. 4(a-b): "t* = 1 to 1.75", the 2nd cycle
 FIG6_INSTANTS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5)  # Fig. 6(a): "transient deflections at different instants"
@@ -94,9 +95,9 @@ def spectrum(c) -> dict[str, np.ndarray]:
 def fig3(*, mujoco: bool) -> dict[str, Any]:
     names = ("fig3_empty", "fig3_mercury")
     spec = {n: {"liquid": spectrum(load(n)), "vacuum": spectrum(vacuum(load(n)))} for n in names}
-    a0 = load("fig3_empty").physical.amplitude
-    w1 = float(spec["fig3_empty"]["vacuum"]["amplitude"][0]) * a0  # the paper's w1 (~17.4 um)
-    return {"traces": traces(names, mujoco=mujoco), "spectra": spec, "w1_m": w1, "a0_m": a0}
+    c = load("fig3_empty")
+    w1 = float(units.metres(c, spec["fig3_empty"]["vacuum"]["amplitude"][0]))  # the paper's w1 (~17.4 um)
+    return {"traces": traces(names, mujoco=mujoco), "spectra": spec, "w1_m": w1, "a0_m": c.physical.amplitude}
 
 
 def fig4(*, mujoco: bool) -> dict[str, Any]:
@@ -121,12 +122,11 @@ def fig6(*, mujoco: bool) -> dict[str, Any]:
     for n in names:
         c = load(n)
         s = analytic.shear_force(c)
-        row = {"t": s["t_star"], "analytic": s["force"], "mujoco": None}
+        row = {"t": s["t_star"], "t_s": units.seconds(c, s["t_star"]), "analytic": s["force"], "mujoco": None}
         if mujoco:
-            row["mujoco"] = c.physical.stiffness * c.physical.amplitude * mujoco_trace(n).w_star  # F_s = k_L a0 w*(1)
+            row["mujoco"] = units.spring_force(c, mujoco_trace(n).w_star)
         shear[n] = row
-    return {"profiles": {n: profiles(n, FIG6_INSTANTS) for n in names}, "shear": shear,
-            "f0": load(names[0]).physical.frequency}
+    return {"profiles": {n: profiles(n, FIG6_INSTANTS) for n in names}, "shear": shear}
 
 
 def _sweep_curves(name: str) -> dict[str, Any]:
@@ -145,11 +145,11 @@ def _sweep_curves(name: str) -> dict[str, Any]:
         keep = np.unique(np.linspace(0, len(pts) - 1, min(SWEEP_POINTS, len(pts))).round().astype(int))
         xs, fs, forcing, tmax = [], [], [], []
         for i in keep:
-            c, phys = pts[i].case, pts[i].case.physical
+            c = pts[i].case
             tr = analytic.trace(c, count=SWEEP_MODES)
             xs.append(float(pts[i].values[xcol]))
-            fs.append(phys.stiffness * phys.amplitude * float(np.max(np.abs(tr.w_star))))  # F_s = k_L a0 max|w*(1)|
-            forcing.append(phys.stiffness * phys.amplitude * float(np.max(np.abs(c.base(c.time_grid())))))
+            fs.append(float(units.spring_force(c, np.max(np.abs(tr.w_star)))))
+            forcing.append(float(units.spring_force(c, np.max(np.abs(c.base(c.time_grid()))))))
             tmax.append(float(tr.meta.get("truncation_error", np.nan)))
         out[fill] = {"x": np.array(xs), "F": np.array(fs), "forcing": np.array(forcing),
                      "truncation_error": float(np.nanmax(tmax))}
@@ -163,16 +163,17 @@ def sweep_curves(name: str) -> dict[str, Any]:
 
 def fig6_markers() -> dict[str, float]:
     """F_s,max [N] of the Fig. 6 cases (the squares of Fig. 7)."""
-    out = {}
-    for n in ("fig6_empty", "fig6_mercury"):
-        c = load(n)
-        out[n] = c.physical.stiffness * c.physical.amplitude * float(np.max(np.abs(analytic_trace(n).w_star)))
-    return out
+    return {n: float(units.spring_force(load(n), np.max(np.abs(analytic_trace(n).w_star))))
+            for n in ("fig6_empty", "fig6_mercury")}
 
 
 def fig7() -> dict[str, Any]:
+    """Panels a-c (sweep curves), the Fig. 6 markers' F_s,max [N] and, per panel, their x value in
+    the panel's swept quantity (k_L [N/m], c [kg/(m s)], L [m])."""
+    markers = fig6_markers()
+    at = {"a": lambda p: p.stiffness, "b": lambda p: p.damping, "c": lambda p: p.length}
     return {"a": sweep_curves("fig7a"), "b": sweep_curves("fig7b"), "c": sweep_curves("fig7c"),
-            "markers": fig6_markers()}
+            "markers": markers, "marker_x": {k: {n: f(load(n).physical) for n in markers} for k, f in at.items()}}
 
 
 def fig8() -> dict[str, Any]:

@@ -8,10 +8,15 @@ from icsi_pipette.trace import Trace
 
 
 def compare(reference: Trace, other: Trace) -> dict[str, float]:
-    """e_max = max|w - w_ref| / max|w_ref|, rms (same scale), relative peak difference, and the
-    time lag (in units of t*) of `other` behind `reference` from the cross-correlation peak."""
+    """Distances of other.w_star from reference.w_star, both (S,) on the same uniform t* grid:
+    e_max = max|w - w_ref| / max|w_ref|, rms (same scale), peak_ref = max|w_ref| (units of a0),
+    peak_diff (relative), and lag_star, the time lag (t*) of `other` behind `reference` from the
+    cross-correlation peak."""
     if reference.t_star.shape != other.t_star.shape or not np.allclose(reference.t_star, other.t_star):
         raise ValueError("traces are on different time grids")
+    for tr in (reference, other):
+        if not np.all(np.isfinite(tr.w_star)):  # NaN would pass silently through max and argmax
+            raise ValueError(f"{tr.method} trace has non-finite values (accepted: finite w_star)")
     a, b = reference.w_star, other.w_star
     scale = float(np.max(np.abs(a)))
     diff = b - a

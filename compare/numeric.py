@@ -262,9 +262,8 @@ def _check_stable(d: Discretisation, groups: Groups) -> None:
             np.linalg.cholesky(d.stiffness)
             return
         except np.linalg.LinAlgError:
-            w2 = _eig(d)
-    else:
-        w2 = _eig(d)
+            pass
+    w2 = _eig(d)
     k = groups.kappa
     growth = float(np.max((-k / 2 + np.sqrt(k * k / 4 - w2.astype(complex))).real))
     if growth > 1e-7 * max(1.0, k):
@@ -403,13 +402,8 @@ def _step_general(fo: _FirstOrder, kappa: float, base, t: np.ndarray, kicks: lis
             part = part + qa @ samples(np.array([starts[j]]), ta)[0]
         eb, qb = _propagators(fo.a, inputs, tb, degree)
         inc[j] = eb @ part + qb @ samples(np.array([tk]), tb)[0]
-    out_full = np.zeros((len(out_rows), n2))
-    out_full[:, :] = out_rows
-    if substeps > 1:  # outputs only every `substeps`: propagate sub-steps, keep every one
-        w = _propagate(e, inc, y0, out_full, len(starts))[::substeps]
-    else:
-        w = _propagate(e, inc, y0, out_full, len(starts))
-    return w
+    # every sub-step is propagated; the output grid is every `substeps`-th
+    return _propagate(e, inc, y0, out_rows, len(starts))[::substeps]
 
 
 def _velocity_jumps(case: Case) -> list[tuple[float, float]]:

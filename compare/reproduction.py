@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from icsi_pipette.compare import figures as F
+from icsi_pipette.models import units
 
 RUPTURE_FORCE = 0.1e-6  # N: the paper's membrane-rupture reference (10^-2 N/m x ~10 um)
 
@@ -85,10 +86,13 @@ def measure(*, mujoco: bool = True) -> list[Row]:
             add(Row("Natural frequencies", f"omega_{n + 1}* ({name.split('_')[1]})", f"{p:g}", txt,
                     f"{_pct(p, ours)} vs the exact eigenvalues (free tip: sqrt(lambda) k_n^2, k_1 = 1.8751); the "
                     f"paper's six values are {100 * abs(low):.1f} % low on average, as if from a slightly smaller lambda"))
-    w1 = analytic.modes(F.load("fig4_empty"), count=1)[0].omega
+    c4 = F.load("fig4_empty")
+    w1 = analytic.modes(c4, count=1)[0].omega
+    f1_khz, f0_khz = units.hertz(c4, w1) / 1e3, c4.physical.frequency / 1e3
     add(Row("Natural frequencies", "omega_1 vs omega_0 (Fig. 4d: 'very close')", "close to 2 pi",
             f"omega_1*/(2 pi) = {w1 / (2 * math.pi):.3f}",
-            f"the empty tip's first mode is at {w1 / (2 * math.pi) * 6:.2f} kHz, {100 * (w1 / (2 * math.pi) - 1):.0f} % above the 6 kHz forcing"))
+            f"the empty tip's first mode is at {f1_khz:.2f} kHz, {100 * (w1 / (2 * math.pi) - 1):.0f} % above "
+            f"the {f0_khz:g} kHz forcing"))
 
     # ---- Fig. 3
     f3 = F.fig3(mujoco=False)

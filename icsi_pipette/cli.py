@@ -24,7 +24,8 @@ MODES = {
 }
 
 
-def _load(target: str) -> Callable[..., Any]:
+def load_target(target: str) -> Callable[..., Any]:
+    """The function named by "module:function" (imported only now)."""
     module, name = target.split(":")
     return getattr(importlib.import_module(module), name)
 
@@ -64,7 +65,7 @@ def cmd_groups(args: argparse.Namespace) -> int:
 
 def cmd_modes(args: argparse.Namespace) -> int:
     c = _case(args.case)
-    modes = _load(MODES[args.method])(c, count=args.count)
+    modes = load_target(MODES[args.method])(c, count=args.count)
     print(json.dumps({"case": c.name, "method": args.method, "modes": [m.as_dict() for m in modes]}, indent=2))
     return 0
 
@@ -73,7 +74,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from icsi_pipette.trace import write_columns
 
     c = _case(args.case)
-    tr = _load(TRACE[args.method])(c, station=args.station)
+    tr = load_target(TRACE[args.method])(c, station=args.station)
     meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
     write_columns(args.out, tr.columns(c), meta)
     print(json.dumps(meta, indent=2, default=float))

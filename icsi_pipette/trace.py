@@ -1,4 +1,4 @@
-"""The result every solver returns, and its conversion to SI columns (the only place it happens)."""
+"""The result every solver returns, and its SI output columns (converted by models/units.py)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette.models import units
 from icsi_pipette.models.case import Case
 
 
@@ -33,8 +34,8 @@ class Trace:
         """Named output columns: t_star, w_star, base_star, and for physical cases t_s, base_m, w_m."""
         cols = {"t_star": self.t_star, "w_star": self.w_star, "base_star": self.base_star}
         if case.physical is not None:
-            f0, a0 = case.physical.frequency, case.physical.amplitude
-            cols |= {"t_s": self.t_star / f0, "base_m": self.base_star * a0, "w_m": self.w_star * a0}
+            cols |= {"t_s": units.seconds(case, self.t_star), "base_m": units.metres(case, self.base_star),
+                     "w_m": units.metres(case, self.w_star)}
         return cols
 
 

@@ -26,14 +26,16 @@ import mujoco
 import numpy as np
 
 from icsi_pipette.errors import PipetteError
+from icsi_pipette.models import units
 from icsi_pipette.models.case import Case
 
 SCENE_XML = pathlib.Path(__file__).with_name("scene.xml")
 PREFIX = "pipette/"
 CAMERAS = ("microscope", "tip", "oblique")
 
-# Nominal geometry used for the display of group-only cases (the paper's, section III.A) [m].
-NOMINAL = {"length": 1.1e-3, "outer_diameter": 10e-6, "inner_diameter": 8e-6}
+# Nominal geometry used for the display of group-only cases [m]: the model's own (models/units.py).
+NOMINAL = {"length": units.NOMINAL_LENGTH, "outer_diameter": units.NOMINAL_OUTER_DIAMETER,
+           "inner_diameter": units.NOMINAL_INNER_DIAMETER}
 OOCYTE_RADIUS = 50e-6  # oolemma, m (paper: diameter about 100 um)
 ZONA_THICKNESS = 8e-6  # m, display only
 HOLDING_OUTER_RADIUS = 55e-6  # m, a typical holding pipette (display only)
@@ -56,8 +58,8 @@ class Scene:
     joint_qpos: sim joint name (e.g. "hinge_3") -> qpos address in `model` (pose() magnifies
     base_slide and hinge_*, the planar lateral motion; others, e.g. a pinned tip's axial anchor,
     are shown as simulated);
-    tip_length: tip length in model units (1 for the L unit system); lengths_m: metres per model
-    unit (L); in_liquid / contact: what the scene shows.
+    tip_length: tip length in model units (1 for the L unit system); metres_per_unit: metres per
+    model unit (L); in_liquid / contact: what the scene shows.
     """
 
     model: mujoco.MjModel
@@ -251,15 +253,17 @@ def build_scene_spec(case: Case, *, pipette: mujoco.MjSpec | None = None, width:
 
 
 def _add_mesh(spec: mujoco.MjSpec, name: str, xs: np.ndarray, rs: np.ndarray, *, pos, material: str,
-              body=None) -> None:
+              body=None, quat=None) -> None:
+    """A visual-only (massless, collision-free) surface of revolution `name` with mesh `name`_mesh."""
     verts, faces = _revolve(np.asarray(xs), np.asarray(rs))
     mesh = spec.add_mesh(name=f"{name}_mesh")
     mesh.uservert = verts.flatten().tolist()
     mesh.userface = faces.flatten().tolist()
     mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+    extra = {} if quat is None else {"quat": list(quat)}
     (body or spec.worldbody).add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{name}_mesh",
                                       pos=list(pos), material=material, contype=0, conaffinity=0, group=1,
-                                      density=0)
+                                      density=0, **extra)
 
 
 def build_scene(case: Case, *, pipette: mujoco.MjSpec | None = None, width: int = 1280, height: int = 720,
@@ -281,16 +285,10 @@ def build_scene(case: Case, *, pipette: mujoco.MjSpec | None = None, width: int 
     xs = np.concatenate([[-3.0], SHOULDER_LENGTH * (taper - 1)])
     rs = np.concatenate([[SHOULDER_RADIUS], r_tip + (SHOULDER_RADIUS - r_tip) * (1 - taper) ** 2.5])
     xs, rs = np.concatenate([[-3.0], xs, [0.0]]), np.concatenate([[0.0], rs, [0.0]])
-    verts, faces = _revolve(xs, rs)
-    mesh = spec.add_mesh(name="shoulder_mesh")
-    mesh.uservert = verts.flatten().tolist()
-    mesh.userface = faces.flatten().tolist()
-    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, h_mat.T.flatten())
-    holder.add_geom(name="shoulder", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="shoulder_mesh",
-                    pos=(h_mat.T @ (np.zeros(3) - h_pos)).tolist(), quat=quat.tolist(), material="glass",
-                    contype=0, conaffinity=0, group=1, density=0)
+    _add_mesh(spec, "shoulder", xs, rs, pos=h_mat.T @ (np.zeros(3) - h_pos), quat=quat, material="glass",
+              body=holder)
     model = spec.compile()
     dent = _dent_weights(model, info) if info["contact"] else None
     joints = {}
@@ -317,9 +315,8 @@ def _dent_weights(model: mujoco.MjModel, info: dict) -> np.ndarray:
     """
     d = mujoco.MjData(model)
     mujoco.mj_forward(model, d)
-    mesh, g = model.mesh("oolemma_mesh"), model.geom("oolemma").id
-    adr, n = int(mesh.vertadr[0]), int(mesh.vertnum[0])
-    world = d.geom_xpos[g] + model.mesh_vert[adr:adr + n] @ d.geom_xmat[g].reshape(3, 3).T
+    g = model.geom("oolemma").id
+    world = d.geom_xpos[g] + _mesh_vertices(model, "oolemma_mesh") @ d.geom_xmat[g].reshape(3, 3).T
     centre, radius, fold = np.array(info["oocyte_centre"]), info["oocyte_radius"], info["fold_radius"]
     rho = np.hypot(world[:, 1] - centre[1], world[:, 2] - centre[2])
     inside = np.linalg.norm(world - centre, axis=1) < radius * (1 - 1e-6)

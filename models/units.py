@@ -1,4 +1,5 @@
-"""The MuJoCo model's unit system, stated once; every conversion to or from model units is here.
+"""The MuJoCo model's unit system, stated once; every conversion to or from model units is here,
+and every SI conversion of a scaled result (seconds, metres, newtons, hertz) besides Trace.columns.
 
 Model units are the paper's scaled units:
 
@@ -21,14 +22,19 @@ their groups stay exact. SI values would not compile (masses ~1e-9 kg are near m
 from __future__ import annotations
 
 import dataclasses
+import math
 
-from icsi_pipette.models.case import Case, Groups
+import numpy as np
+
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.models.case import Case, Groups, Physical
 
 # The paper's geometry, section III.A [m]: used for radii and amplitude of group-only cases.
 NOMINAL_LENGTH = 1.1e-3
 NOMINAL_OUTER_DIAMETER = 10e-6
 NOMINAL_INNER_DIAMETER = 8e-6
 NOMINAL_AMPLITUDE = 12e-6
+NOMINAL_FREQUENCY = 6000.0  # f0 [Hz]: only to label the time axis of group-only cases' videos
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,3 +110,38 @@ def describe(case: Case) -> str:
     else:
         text += " Group-only case: nominal paper geometry for radii and amplitude."
     return text
+
+
+# ------------------------------------------------------------------- SI values of scaled results
+def _si(case: Case) -> Physical:
+    if case.physical is None:
+        raise PipetteError(f"{case.name}: a group-only case ([scaled]) has no SI values "
+                           "(accepted: a physical case for seconds, metres, newtons)")
+    return case.physical
+
+
+def seconds(case: Case, t_star):
+    """t [s] = t* / f0, same shape as t_star."""
+    return np.asarray(t_star) / _si(case).frequency
+
+
+def metres(case: Case, w_star):
+    """w [m] = a0 w*, same shape as w_star."""
+    return np.asarray(w_star) * _si(case).amplitude
+
+
+def hertz(case: Case, omega_star):
+    """Frequency [Hz] = f0 omega* / (2 pi) of an angular frequency omega* [rad per unit t*]."""
+    return np.asarray(omega_star) * _si(case).frequency / (2 * math.pi)
+
+
+def spring_force(case: Case, w_star):
+    """Spring-tip shear force F_s [N] = k_L a0 w*(1, t) (the paper's F_s = k_D a0 w*), same shape."""
+    p = _si(case)
+    return p.stiffness * p.amplitude * np.asarray(w_star)
+
+
+def tip_reaction(case: Case, w3_star):
+    """Pinned-tip reaction [N] = (EI a0 / L^3) w*'''(1, t), same shape as w3_star."""
+    p = _si(case)
+    return p.bending_stiffness * p.amplitude / p.length**3 * np.asarray(w3_star)

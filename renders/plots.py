@@ -121,7 +121,7 @@ def fig6(d: dict[str, Any], folder: pathlib.Path) -> list[pathlib.Path]:
     out.append(_save(fig, folder, "fig6a"))
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for name, row in d["shear"].items():
-        t_ms = row["t"] / d["f0"] * 1e3
+        t_ms = row["t_s"] * 1e3
         ax.plot(t_ms, row["analytic"] * 1e6, color=COLORS[_fill(name)], lw=1.4, label=f"{_fill(name)} (analytic)")
         if row["mujoco"] is not None:
             ax.plot(t_ms, row["mujoco"] * 1e6, color="k", lw=0.9, ls="--", dashes=(3, 3), label=f"{_fill(name)} MuJoCo")
@@ -158,16 +158,12 @@ def _sweep(ax, curves: dict[str, Any], fills, *, markers: dict[str, float] | Non
 
 
 def fig7(d: dict[str, Any], folder: pathlib.Path) -> list[pathlib.Path]:
-    from icsi_pipette.compare.figures import load
-
     out = []
-    at = {"a": lambda n: load(n).physical.stiffness, "b": lambda n: load(n).physical.damping,
-          "c": lambda n: load(n).physical.length}
     titles = {"a": "membrane elasticity", "b": "medium viscous damping", "c": "tip length"}
     for panel in "abc":
         fig, ax = plt.subplots(figsize=(5.4, 3.6))
         _sweep(ax, d[panel], ("empty", "fluorinert", "mercury"), markers=d["markers"],
-               marker_x={n: at[panel](n) for n in d["markers"]})
+               marker_x=d["marker_x"][panel])
         ax.set_title(f"Fig. 7({panel}): {titles[panel]} (a0 = 12 um; squares: Fig. 6 cases)", fontsize=8)
         ax.legend(fontsize=7)
         out.append(_save(fig, folder, f"fig7{panel}"))

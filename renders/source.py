@@ -37,17 +37,18 @@ def simulate_qpos(case, *, segments: int | None = None) -> tuple[np.ndarray, np.
     mujoco.mj_forward(model, data)
     x0 = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, x0, spec)
+    q0 = data.qpos.copy()  # before the rollout, which uses `data` as scratch
     state, _ = rollout.rollout(model, data, x0[None], ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL)
-    # FULLPHYSICS = [time, qpos, qvel, ...]; the rollout's row k is the state after step k
-    q = np.vstack([x0[1:1 + model.nq][None], state[0, :, 1:1 + model.nq]])
+    # FULLPHYSICS = [time, qpos, qvel, ...] in mjtState order; the rollout's row k is the state after step k
+    i_q = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME)
+    q = np.vstack([q0[None], state[0, :, i_q:i_q + model.nq]])
     if not np.all(np.isfinite(q)):
         from icsi_pipette.errors import SimulationError
 
         raise SimulationError(f"{case.name}: the MuJoCo run diverged (non-finite joint values)")
     t = np.arange(steps + 1) * dt
-    names = [model.joint(j).name for j in range(model.njnt)]
-    adr = [int(model.jnt_qposadr[j]) for j in range(model.njnt)]
-    return t, q, names, adr
+    joints = [model.joint(j) for j in range(model.njnt)]
+    return t, q, [j.name for j in joints], [int(j.qposadr[0]) for j in joints]
 
 
 def joint_history(case, t_star: np.ndarray, *, segments: int | None = None) -> dict[str, np.ndarray]:

@@ -20,10 +20,11 @@ from typing import Callable, Mapping
 import numpy as np
 
 from icsi_pipette.errors import PipetteError
+from icsi_pipette.models import units
 from icsi_pipette.renders import backend as backends
 from icsi_pipette.renders import overlay
 
-NOMINAL_F0 = 6000.0  # Hz, for the time axis of group-only cases (the paper's forcing frequency)
+NOMINAL_F0 = units.NOMINAL_FREQUENCY  # Hz, for the time axis of group-only cases (the paper's forcing frequency)
 FORMATS = (".mp4", ".gif")
 History = Mapping[str, np.ndarray]  # joint name -> (T,) values in model units (L, rad)
 
@@ -73,6 +74,7 @@ def scene_cameras() -> list[str]:
 
 
 def forcing_frequency(case) -> float:
+    """f0 [Hz] of the case (the nominal 6 kHz for group-only cases): frame timing and the ms label."""
     return case.physical.frequency if case.physical is not None else NOMINAL_F0
 
 

@@ -19,6 +19,7 @@ from mujoco import rollout
 from icsi_pipette.errors import SimulationError
 from icsi_pipette.models import holder as holder_mod
 from icsi_pipette.models import pipette, units
+from icsi_pipette.models import case as case_mod
 from icsi_pipette.models.case import Case, Holder, Pulse
 from icsi_pipette.sim import run as run_mod
 from icsi_pipette.trace import Trace
@@ -117,9 +118,14 @@ def trace(case: Case, *, station: float = 1.0, segments: int | None = None, line
 def with_holder(case: Case, *, mass_ratio: float | None = None, shape: str | None = None,
                 width_star: float | None = None, frequency_star: float | None = None,
                 decay_star: float | None = None) -> Case:
-    """The case with a [holder]/[pulse] (defaults: f_h = f0, eps_h = eps, an ideal impulse for a0)."""
-    h = case.holder or Holder(mass_ratio=1e4, frequency_star=1.0, decay_star=case.groups.eta, coupling=0.05)
-    p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=2.0 / 6000.0, amplitude_star=1.0)
+    """The case with a [holder]/[pulse]: its own, else f_h = f0, eps_h = eps and an ideal impulse for
+    a0 (the paper's shoulder exactly, for a rigid holder); keyword arguments override single fields.
+    A new width drops a given peak force in favour of the target amplitude a0."""
+    f0 = case.physical.frequency if case.physical is not None else 6000.0
+    h = case.holder or Holder(mass_ratio=case_mod.HOLDER_MASS_RATIO, frequency_star=1.0,
+                              decay_star=case.groups.eta, coupling=case_mod.HOLDER_COUPLING)
+    p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=case_mod.PULSE_REPETITION_HZ / f0,
+                            amplitude_star=1.0)
     h = dataclasses.replace(h, **{k: v for k, v in (("mass_ratio", mass_ratio), ("frequency_star", frequency_star),
                                                      ("decay_star", decay_star)) if v is not None})
     p = dataclasses.replace(p, **{k: v for k, v in (("shape", shape), ("width_star", width_star)) if v is not None})
@@ -195,25 +201,28 @@ def threshold_ratio(rows: list[dict], *, key: str = "e_max_prescribed", level: f
 
 def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = ("rectangular", "half_sine", "gaussian"),
                 mass_ratio: float = 1e8, segments: int | None = None) -> list[dict]:
-    """Shoulder motion after pulses of the same lateral impulse (that of the ideal impulse for a0) and
-    varying width (units of 1/f0) and shape, negligible pipette (mass_ratio). Per point: the fitted
-    amplitude / a0, t0, the continuous prediction |F| e^{-eps t0} and arg F, and the peak axial force
-    relative to the ideal-impulse's J / width."""
+    """Shoulder motion after pulses of one lateral impulse (the ideal impulse's for a0) and varying
+    width (units of 1/f0; f_h = f0 here, so also holder periods) and shape; negligible pipette.
+
+    The post-pulse motion is Im(C e^{s t}) (C = 1 for the ideal impulse); per point: measured gain
+    |C| and phase arg C (from the fit), the predicted |F(s)| and arg F(s), the fitted frequency and
+    decay, and peak_force_rel = peak force x width / impulse (1 / int p in units of the width)."""
     rows = []
     base = with_holder(case, mass_ratio=mass_ratio)
     h = base.holder
     s = complex(-h.decay_star, 2 * math.pi * h.frequency_star)
+    dt = pipette.design(base, segments=segments).timestep
+    scale = units.LINEAR_SCALE
+    # the ideal impulse's lateral impulse (model units, linear kinematics)
+    j_lat = holder_mod.holder_design(with_holder(base, width_star=0.0), timestep=dt,
+                                     amplitude=units.units(base, linear=True).amplitude, kinematic_scale=scale).impulse
     for shape in shapes:
         for w in widths:
             c = with_holder(base, shape=shape, width_star=float(w))
-            # same lateral impulse as the ideal impulse: give the peak force that carries it
-            j_lat = holder_mod.holder_design(with_holder(base, width_star=0.0), timestep=pipette.design(c, segments=segments).timestep,
-                                             amplitude=units.units(c, linear=True).amplitude,
-                                             kinematic_scale=units.LINEAR_SCALE).impulse
             unit_j = holder_mod.shape_impulse(c.pulse)
-            peak = j_lat / (h.coupling * unit_j) / units.LINEAR_SCALE if w else None
-            if w:
-                c = c.replace(pulse=dataclasses.replace(c.pulse, amplitude_star=None, peak_force_star=peak))
+            if w:  # the peak force carrying j_lat (holder_design multiplies a given force by the kinematic scale)
+                c = c.replace(pulse=dataclasses.replace(c.pulse, amplitude_star=None,
+                                                        peak_force_star=j_lat / (h.coupling * unit_j) / scale))
             r = simulate(c, segments=segments, linear=True)
             fit = fit_decaying_sine(r.t_star, r.base_star, t_from=float(w) + 0.05)
             # post-pulse motion Im(C e^{s t}) with C = A e^{eps t0 - i w t0}; the ideal impulse has C = 1
@@ -224,7 +233,7 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
                          "gain": float(abs(c_fit)), "phase": float(np.angle(c_fit)),
                          "predicted_gain": float(abs(f)), "predicted_phase": float(np.angle(f)),
                          "frequency": fit["frequency"], "decay": fit["decay"], "fit_residual": fit["residual"],
-                         "peak_force_rel": (1.0 / unit_j) if w else math.inf})
+                         "peak_force_rel": (float(w) / unit_j) if w else math.inf})
     return rows
 
 

@@ -45,8 +45,10 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
+from icsi_pipette import cli
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import case as case_mod
+from icsi_pipette.models import units
 from icsi_pipette.models.case import Case, _Table
 from icsi_pipette.trace import Trace, atomic_write
 
@@ -58,12 +60,9 @@ AXIS_KEYS = ("values", "start", "stop", "num", "spacing", "group")
 ROW_VERSION = 1  # part of every point's key: bump when a row's meaning changes
 MAX_POINTS = 100_000
 
-# method name -> "module:function" (the cli's registry); a sweep may also give "module:function".
-TRACE = {
-    "analytic": "icsi_pipette.compare.analytic:trace",
-    "numeric": "icsi_pipette.compare.numeric:trace",
-    "mujoco": "icsi_pipette.sim.run:trace",
-}
+# method name -> "module:function", the cli's registry without "holder" (which needs a [holder]
+# table the sweep does not vary); a sweep may also give "module:function".
+TRACE = {k: v for k, v in cli.TRACE.items() if k in ("analytic", "numeric", "mujoco")}
 # scalar meta entries copied into the row when a method reports them: (row suffix, meta keys)
 META_COLUMNS = (("segments", ("segments", "N")), ("dt_star", ("timestep_star", "dt_star")),
                 ("tracking_error", ("tracking_error",)))
@@ -394,8 +393,7 @@ def method_label(method: str) -> str:
 
 # ---------------------------------------------------------------------------- one point
 def _solver(method: str) -> Callable[..., Trace]:
-    module, name = TRACE.get(method, method).split(":")
-    return getattr(importlib.import_module(module), name)
+    return cli.load_target(TRACE.get(method, method))
 
 
 def _one_line(e: BaseException) -> str:
@@ -419,7 +417,7 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
     if p is not None:
         row["axial_force_N"] = p.axial_force
         if spring_tip:  # the dashed "forcing" lines of Fig. 7: the spring following the base
-            row["F_forcing_N"] = p.stiffness * p.amplitude * float(np.max(np.abs(c.base(c.time_grid()))))
+            row["F_forcing_N"] = float(units.spring_force(c, np.max(np.abs(c.base(c.time_grid())))))
     traces: dict[str, Trace] = {}
     errors = []
     for m in methods:
@@ -441,9 +439,9 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
         peak = float(np.max(np.abs(w)))
         row[f"peak_w_star_{lab}"] = peak
         if p is not None:
-            row[f"peak_w_m_{lab}"] = peak * p.amplitude
+            row[f"peak_w_m_{lab}"] = float(units.metres(c, peak))
             if spring_tip:
-                row[f"F_s_max_N_{lab}"] = p.stiffness * p.amplitude * peak  # F_s = k_L a0 w*(1, t)
+                row[f"F_s_max_N_{lab}"] = float(units.spring_force(c, peak))
         if m == "mujoco":
             for suffix, keys in META_COLUMNS:
                 for k in keys:
@@ -474,8 +472,7 @@ def _shear_force_max(c: Case, traces: dict[str, Trace], methods: tuple[str, ...]
     """
     for m in (["analytic"] if "analytic" in traces else []) + list(methods):
         if m in traces:
-            p = c.physical
-            return p.stiffness * p.amplitude * float(np.max(np.abs(traces[m].w_star)))
+            return float(units.spring_force(c, np.max(np.abs(traces[m].w_star))))
     return None
 
 
