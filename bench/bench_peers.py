@@ -137,11 +137,12 @@ def _execute(r: Run, c: Case, budget_s: float) -> dict[str, Any]:
 
 def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, peers: tuple[str, ...] = PEERS,
         budget_s: float = BUDGET_S, log: Callable[[str], None] | None = None, runs: list[Run] | None = None,
-        shorten: bool | None = None) -> list[dict]:
+        shorten: bool | None = None, repeat_short_s: float = 0.0) -> list[dict]:
     """Run the ladder and return one row per run (peer, case, variant, elements, dt, steps, wall_s,
     e_max, complete, ...). quick: one small run per peer on shortened cases (a few seconds).
     runs: a ladder other than plan(quick) (bench/run_all.py's shorter one); shorten: the quick
-    mode's short window (default: quick). PyElastica rows are skipped with a `note` row when it is
+    mode's short window (default: quick). repeat_short_s: a run shorter than this (wall) is
+    repeated twice and its least wall and CPU time kept (timer noise). PyElastica rows are skipped with a `note` row when it is
     not installed."""
     rows: list[dict] = []
     cases = cases or (("fig4_empty",) if quick else CASES)
@@ -159,6 +160,12 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, peers: tup
                 periods = 1.0 if r.peer == "flexcomp" else 0.25
                 cc = c.replace(periods=periods, samples=int(round(periods * 500)) + 1)
             row = _execute(r, cc, budget_s)
+            row["repeats"] = 1
+            if row["wall_s"] < repeat_short_s:
+                for _ in range(2):
+                    again = _execute(r, cc, budget_s)
+                    row["wall_s"], row["cpu_s"] = min(row["wall_s"], again["wall_s"]), min(row["cpu_s"], again["cpu_s"])
+                row["repeats"] = 3
             rows.append(row)
             if log:
                 log(_format_row(row))

@@ -76,6 +76,21 @@ def _blas() -> str:
     return f"{name}, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}"
 
 
+def _git() -> str:
+    """HEAD and the modified tracked files: the numbers belong to this working tree."""
+    import subprocess
+
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True,
+                              timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=HERE,
+                               capture_output=True, text=True, timeout=10).stdout.split("\n")
+        files = [ln[3:] for ln in dirty if ln.strip()]
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (no git)"
+    return f"{head or '?'}" + (f" + uncommitted changes in {', '.join(files)}" if files else " (clean)")
+
+
 def machine() -> dict:
     cpu = "?"
     try:
@@ -97,7 +112,7 @@ def machine() -> dict:
         pe = elastica.version() or "not installed"
     except Exception:  # noqa: BLE001
         pe = "not importable"
-    return {"cpu": cpu, "cores": os.cpu_count(), "memory": mem, "python": platform.python_version(),
+    return {"git": _git(), "cpu": cpu, "cores": os.cpu_count(), "memory": mem, "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "mujoco": mujoco.__version__, "pyelastica": pe,
             "blas": _blas(), "platform": platform.platform(),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
@@ -110,6 +125,7 @@ def _machine_md(m: dict, load_end, total_s: float, quick: bool) -> str:
         f"- CPU: {m['cpu']}, {m['cores']} logical cores; memory {m['memory']}; {m['platform']}",
         f"- Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, mujoco {m['mujoco']}, "
         f"pyelastica {m['pyelastica']}; BLAS: {m['blas']}",
+        f"- code: git {m['git']}",
         f"- date {m['date']}; run {'--quick' if quick else 'full'}, {total_s:.0f} s in all",
         f"- load average (1, 5, 15 min) at start {la(m['load_start'])}, at end {la(load_end)}. The machine is "
         f"shared with other jobs: wall times are upper bounds, and only the ratios measured within this run "
@@ -158,11 +174,13 @@ def section_mujoco(quick: bool, log) -> tuple[str, list[dict], list[dict]]:
         for variant in bench_mujoco.VARIANTS:
             rs = [r for r in rows if r["case"] == name and r["variant"] == variant and "e_max" in r]
             for r0, r1 in zip(rs, rs[1:]):
-                if r1["e_max"] > r0["e_max"] * 1.05:  # 5 %: below that it is a plateau, not a rise
+                if r1["e_max"] > r0["e_max"] * 1.01:  # 1 % relative: below that, timer-free round-off level
                     odd.append(f"{name} {variant}: e_max rises from {_pct(r0['e_max'])} at N = {r0['N']} to "
                                f"{_pct(r1['e_max'])} at N = {r1['N']}")
-    note = ("\n\n**e_max not decreasing with N** (flagged where it rises by > 5 %): " + "; ".join(odd) + "."
-            if odd else "\n\ne_max decreases (or plateaus within 5 %) with N on every case and chain.")
+    note = ("\n\n**e_max not decreasing with N** (flagged where it rises by > 1 % of itself): " + "; ".join(odd) +
+            ". (Where the calibrated chain plateaus this is the large-rotation floor of the geometric kinematics, "
+            "docs/MUJOCO.md 6.3, not discretisation error.)"
+            if odd else "\n\ne_max decreases (or stays within 1 %) with N on every case and chain.")
     text = (t + note + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run; "
             "`calibrated linear`: the same chain with linear kinematics, displacements x 0.01 as the `high` fidelity "
             "runs, i.e. the linear PDE of the reference without the chain's large-rotation effect), "
@@ -230,8 +248,10 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
                             f"{min(ratios):.3f}", f"{max(ratios):.3f}"])
     t_l = _table(["case", "chain", "N: dt / limit", "min", "max"], lim)
     text = (f"**Wall time against N** (fixed simulated time, 6 periods; least squares on log-log, the table of "
-            f"section 3):\n\n{t_n}\n\nsteps ~ N^2 (dt ~ 1/omega_max ~ N^-2) times a per-step cost ~ N^q: the "
-            f"expected a is 2 + q ~ 3 for large N; small N are dominated by the fixed cost (build, calibration).\n\n"
+            f"section 3):\n\n{t_n}\n\na = p + q: steps ~ N^p (dt ~ 1/omega_max ~ N^-2, so p -> 2; below 2 where "
+            f"dt is capped by the output interval at small N) times the cost per step ~ N^q (the chain's joints are "
+            f"all ancestors of the tip: its mass matrix is dense, so q grows above 1 at large N). Small N carry the "
+            f"fixed cost (design, calibration, build), hence the steeper fit over N >= 24.\n\n"
             f"**Wall time against simulated time** ({name}, calibrated, N = {n_fix}, automatic dt):\n\n{t_t}\n\n"
             f"wall ~ T^b with b = {b:.2f}; affine fit wall = {c_fixed:.3g} s + {c_per:.3g} s per period "
             f"(the fixed part: design, calibration, model build).\n\n"
@@ -261,14 +281,14 @@ def _peer_ladder(quick: bool) -> tuple[list, tuple[str, ...]]:
 def section_peers(quick: bool, ours: list[dict], log) -> tuple[str, list[dict]]:
     runs, cases = _peer_ladder(quick)
     rows = bench_peers.run(quick, cases=cases, runs=runs, shorten=False, budget_s=PEER_BUDGET_S,
-                           log=lambda s: log("  " + s))
+                           repeat_short_s=bench_mujoco.SHORT_S, log=lambda s: log("  " + s))
     notes = [r for r in rows if "note" in r]
     done = [r for r in rows if "note" not in r]
-    t_runs = _table(["peer", "case", "variant", "N", "dt*", "steps", "wall [s]", "CPU [s]", "e_max"],
+    t_runs = _table(["peer", "case", "variant", "N", "dt*", "steps", "wall [s]", "CPU [s]", "e_max", "runs"],
                     [[r["peer"], r["case"], r["variant"], r["elements"], f"{r['dt']:.3g}", r["steps"],
                       f"{r['wall_s']:.3g}", f"{r['cpu_s']:.3g}",
-                      _pct(r["e_max"]) if r["complete"] else f"stopped at the {PEER_BUDGET_S:g} s cap"]
-                     for r in done])
+                      _pct(r["e_max"]) if r["complete"] else f"stopped at the {PEER_BUDGET_S:g} s cap",
+                      r.get("repeats", 1)] for r in done])
     front = bench_peers.frontier(done, key="wall_s") if done else []
     ours_best = {f["case"]: f for f in ours if f["variant"] == "best"}
     body = []
@@ -292,6 +312,10 @@ def section_peers(quick: bool, ours: list[dict], log) -> tuple[str, list[dict]]:
     return text, done
 
 
+def _nth(k: int) -> str:
+    return {1: "", 2: "2nd", 3: "3rd"}.get(k, f"{k}th") if k != 1 else "single"
+
+
 def section_sweep(quick: bool, log) -> tuple[str, list[dict]]:
     rows = bench_sweep.run(quick, every=20 if quick else 3)
     methods = sorted({m for r in rows for m in r["per_point_s"]})
@@ -299,7 +323,7 @@ def section_sweep(quick: bool, log) -> tuple[str, list[dict]]:
                 "load at start"],
                [[r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['points_per_s']:.2f}",
                  *[f"{r['per_point_s'][m]:.3f}" for m in methods], f"{r['load_start']:.2f}"] for r in rows])
-    text = (f"Fig. 7 sweeps (fig7a, fig7b, fig7c), every {rows[0]['every']}th point, analytic + MuJoCo at default "
+    text = (f"Fig. 7 sweeps (fig7a, fig7b, fig7c), every {_nth(rows[0]['every'])} point, analytic + MuJoCo at default "
             f"fidelity, fresh output folders, one BLAS thread per process (bench/bench_sweep.py):\n\n{t}")
     if len(rows) == 2:
         text += f"\n\nparallel / serial throughput: {rows[1]['points_per_s'] / rows[0]['points_per_s']:.2f}x on 2 cores."
@@ -336,6 +360,22 @@ def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[
                 ratio = f"**{pw / ow:.3g}x** ({_s(pw)} vs {_s(ow)}; CPU {pc / oc:.3g}x)"
             body.append([f["peer"], f["case"], f"<= {tgt:.1%}", ratio])
     t = _table(["peer", "case", "target", "peer wall / ours (same run)"], body)
+    summary = []
+    for peer in dict.fromkeys(f["peer"] for f in pf):
+        for tgt in TARGETS:
+            mine = [(f, ours_best[f["case"]]) for f in pf if f["peer"] == peer and f["case"] in ours_best]
+            both = [f[f"time_{tgt:g}"] / o[f"wall_{tgt:g}"] for f, o in mine
+                    if f[f"time_{tgt:g}"] is not None and o[f"wall_{tgt:g}"] is not None]
+            peer_only = sum(1 for f, o in mine if f[f"time_{tgt:g}"] is not None and o[f"wall_{tgt:g}"] is None)
+            miss = sum(1 for f, o in mine if f[f"time_{tgt:g}"] is None)
+            txt = f"{peer} at <= {tgt:.1%}: reached on {len(mine) - miss} of {len(mine)} cases"
+            if both:
+                span = f"{min(both):.3g}x" if len(both) == 1 else f"{min(both):.3g}-{max(both):.3g}x"
+                txt += f", ours {span} faster where both reached"
+            if peer_only:
+                txt += f", {peer_only} case(s) only the peer reached"
+            summary.append(txt)
+    t = "- " + "\n- ".join(summary) + "\n\n" + t if summary else t
     # Analytic vs MuJoCo (default design: calibrated N = 16) on the cases both sections ran.
     an = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (cold)"}
     anw = {r["case"]: r for r in solver_rows if r["solver"] == "analytic (warm)"}
@@ -354,7 +394,13 @@ def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[
     for name, o in ours_best.items():
         w = o["wall_0.02"]
         goal.append(f"{name}: {_s(w)} ({o['run_0.02'] or '-'}){' < 1 s' if w is not None and w < 1 else ''}")
-    text = (f"**Ours vs each peer at matched accuracy** (same cases, same run):\n\n{t}\n\n"
+    lin = [f"{f['case']}: 2 % in {_s(f['wall_0.02'])}, 0.5 % in {_s(f['wall_0.005'])} (best {_pct(f['best_e_max'])})"
+           for f in front if f["variant"] == "calibrated linear"]
+    lin_text = ("\n\nOurs with linear kinematics (`calibrated linear`, the `high` fidelity's; not the peers' amplitude, "
+                "so not in the ratios): " + "; ".join(lin) + "." if lin else "")
+    text = (f"**Ours vs each peer at matched accuracy** (same cases, same run; ours = the best of plain/calibrated at "
+            f"the true amplitude, often already at the smallest N of the scan; CPU = process time, robust to the other "
+            f"jobs on the machine):\n\n{t}{lin_text}\n\n"
             f"**Analytic vs MuJoCo cost** (same case, same run):\n\n{t2}\n\n"
             f"**Goal: the MuJoCo paper case at <= 2 % in under 1 s on one core** (single-threaded run): "
             + "; ".join(goal) + ".")

@@ -682,7 +682,7 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
 
     spring: F_s = k_L a0 w*(1, t); pinned: the reaction EI a0/L^3 w*'''(1, t). Physical cases in N;
     scaled cases in units of k_L a0 (spring) or EI a0/L^3 (pinned), named in "unit".
-    Returns {"t_star", "force", "unit", "meta"}.
+    Returns {"t_star" (S,), "force" (S,), "unit", "meta"}.
     """
     g, p = case.groups, case.physical
     t = case.time_grid()

@@ -93,6 +93,8 @@ def spectrum(c) -> dict[str, np.ndarray]:
 
 
 def fig3(*, mujoco: bool) -> dict[str, Any]:
+    """Tanh step in liquid: tip traces, per-mode spectra in liquid and vacuum (amplitudes in a0),
+    w1_m [m] (the empty tip's first-mode amplitude in vacuum) and a0_m [m]."""
     names = ("fig3_empty", "fig3_mercury")
     spec = {n: {"liquid": spectrum(load(n)), "vacuum": spectrum(vacuum(load(n)))} for n in names}
     c = load("fig3_empty")
@@ -101,12 +103,14 @@ def fig3(*, mujoco: bool) -> dict[str, Any]:
 
 
 def fig4(*, mujoco: bool) -> dict[str, Any]:
+    """No fluid: beam shapes over the 2nd cycle, tip traces and per-mode spectra (units of a0)."""
     names = ("fig4_empty", "fig4_mercury")
     return {"profiles": {n: profiles(n, FIG4_INSTANTS) for n in names}, "traces": traces(names, mujoco=mujoco),
             "spectra": {n: spectrum(load(n)) for n in names}}
 
 
 def fig5(*, mujoco: bool) -> dict[str, Any]:
+    """In liquid: beam shapes over the 2nd cycle, tip traces and the first four analytic modes."""
     from icsi_pipette.compare import analytic
 
     names = ("fig5_empty", "fig5_mercury")
@@ -115,6 +119,8 @@ def fig5(*, mujoco: bool) -> dict[str, Any]:
 
 
 def fig6(*, mujoco: bool) -> dict[str, Any]:
+    """On the oolemma: beam shapes, and per case the shear force {"t" (S,) t*, "t_s" (S,) [s],
+    "analytic" (S,) [N], "mujoco" (S,) [N] or None}."""
     from icsi_pipette.compare import analytic
 
     names = ("fig6_empty", "fig6_mercury")
@@ -177,6 +183,7 @@ def fig7() -> dict[str, Any]:
 
 
 def fig8() -> dict[str, Any]:
+    """F_s,max [N] against indentation depth per fill (the fig8 sweep)."""
     return {"curves": sweep_curves("fig8")}
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from icsi_pipette.errors import SimulationError
 from icsi_pipette.trace import Trace
 
 
@@ -16,7 +17,7 @@ def compare(reference: Trace, other: Trace) -> dict[str, float]:
         raise ValueError("traces are on different time grids")
     for tr in (reference, other):
         if not np.all(np.isfinite(tr.w_star)):  # NaN would pass silently through max and argmax
-            raise ValueError(f"{tr.method} trace has non-finite values (accepted: finite w_star)")
+            raise SimulationError(f"{tr.method} trace has non-finite values (accepted: finite w_star)")
     a, b = reference.w_star, other.w_star
     scale = float(np.max(np.abs(a)))
     diff = b - a

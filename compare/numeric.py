@@ -215,7 +215,9 @@ def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: i
 
 
 def _resolution(elements: int | None, degree: int | None) -> tuple[int, int]:
-    return int(elements or DEFAULT_ELEMENTS), int(degree or DEFAULT_DEGREE)
+    """(elements, degree), None meaning the default; 0 is passed on, for assemble to reject."""
+    return (DEFAULT_ELEMENTS if elements is None else int(elements),
+            DEFAULT_DEGREE if degree is None else int(degree))
 
 
 # ------------------------------------------------------------------------------ time stepping

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import sys
 from typing import Any, Callable, Sequence
 
@@ -22,6 +23,8 @@ MODES = {
     "numeric": "icsi_pipette.compare.numeric:modes",
     "mujoco": "icsi_pipette.sim.run:modes",
 }
+# the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep)
+BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def load_target(target: str) -> Callable[..., Any]:
@@ -37,17 +40,33 @@ def _case(spec: str):
 
 
 def _station(text: str) -> float:
-    x = float(text)
-    if not 0.0 <= x <= 1.0:
+    try:
+        x = float(text)
+    except ValueError:
+        x = math.nan
+    if not 0.0 <= x <= 1.0:  # NaN fails too
         raise argparse.ArgumentTypeError(f"--station {text}: must be in [0, 1] (x* = x / L)")
     return x
 
 
 def _positive_int(text: str) -> int:
-    n = int(text)
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
     if n < 1:
         raise argparse.ArgumentTypeError(f"{text}: must be a whole number >= 1")
     return n
+
+
+def _positive_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        x = math.nan
+    if not x > 0:  # NaN fails too
+        raise argparse.ArgumentTypeError(f"{text}: must be a number > 0")
+    return x
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
@@ -71,12 +90,20 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from icsi_pipette.errors import SimulationError
     from icsi_pipette.trace import write_columns
 
     c = _case(args.case)
     tr = load_target(TRACE[args.method])(c, station=args.station)
     meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
-    write_columns(args.out, tr.columns(c), meta)
+    cols = tr.columns(c)
+    bad = [k for k, v in cols.items() if not np.all(np.isfinite(v))]
+    if bad:  # a NaN written to the CSV would look like a result
+        raise SimulationError(f"{c.name}: --method {args.method} gave non-finite {bad[0]} values "
+                              f"(accepted: finite values; {args.out} not written)")
+    write_columns(args.out, cols, meta)
     print(json.dumps(meta, indent=2, default=float))
     return 0
 
@@ -86,7 +113,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     # One BLAS thread, as in the process and Dask workers (set before numpy loads): the thread
     # count changes the last digits of some solvers, and rows must not depend on the executor.
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    for var in BLAS_THREAD_VARS:
         os.environ.setdefault(var, "1")
     from icsi_pipette.sim import sweep
 
@@ -113,13 +140,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(json.dumps(compare.compare_case(c, station=args.station, segments=args.segments, out=args.out),
                      indent=2, default=float))
     return 0
-
-
-def _positive_float(text: str) -> float:
-    x = float(text)
-    if not x > 0:
-        raise argparse.ArgumentTypeError(f"{text}: must be > 0")
-    return x
 
 
 def cmd_render(args: argparse.Namespace) -> int:

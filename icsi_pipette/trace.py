@@ -64,7 +64,7 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray], comments:
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:
             for k, v in (comments or {}).items():
-                fh.write(f"# {k}: {json.dumps(v) if not isinstance(v, str) else v}\n")
+                fh.write(f"# {k}: {json.dumps(v, default=float) if not isinstance(v, str) else v}\n")
             fh.write(",".join(names) + "\n")
             np.savetxt(fh, data, delimiter=",", fmt="%.10e")
 
@@ -77,6 +77,7 @@ def write_columns(path: str | os.PathLike, columns: dict[str, np.ndarray], meta:
         return write_csv(path, columns, comments=meta)
     arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
     arrays["meta"] = np.array(json.dumps(meta or {}, default=float))
+
     def write(tmp: str) -> None:
         with open(tmp, "wb") as fh:  # a file object: np.savez would append .npz to a name
             np.savez(fh, **arrays)
@@ -102,7 +103,7 @@ class Mode:
 
     @property
     def state(self) -> str:
-        if abs(self.damping_ratio - 1.0) < 1e-9:
+        if abs(self.damping_ratio - 1.0) < 1e-9:  # kappa = 2 omega set on purpose, up to round-off
             return "critical"
         return "underdamped" if self.damping_ratio < 1.0 else "overdamped"
 

@@ -41,6 +41,7 @@ from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.case import Groups
 
 METHODS = ("spectrum", "plain")
+FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
 MATCH_FRACTION = {"free": 0.75, "spring": 0.7, "pinned": 0.7}  # m = floor(f N) matched: measured optimum (docs/CALIBRATION.md)
 FIDELITY = {"default": 12, "high": 24}  # segments meeting e_max <= 2 % / 0.5 % (docs/CALIBRATION.md)
 _U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
@@ -297,50 +298,155 @@ def plain_stiffness(g: Groups, length: np.ndarray) -> np.ndarray:
     return k
 
 
+def _constraints(base: LinearChain, x: np.ndarray, target: np.ndarray, static: float | None
+                 ) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Constraint values (m [+1],), their Jacobian in x = log k (m [+1], N), and the eigen-solution
+    (static: H_chain(0) wanted, or None)."""
+    m = len(target)
+    k = np.exp(x)
+    w2, vl, vr, nrm = _eig(base, np.diag(k))
+    if np.any(w2[:m] <= 0):
+        raise PipetteError("calibration: a chain mode went unstable (omega^2 <= 0)")
+    c = [0.5 * np.log(w2[:m] / target**2)]
+    jac = [0.5 * k[None, :] * (vl[:, :m] * vr[:, :m]).T / (nrm[:m, None] * w2[:m, None])]
+    if static is not None:
+        kk = base.stiffness + np.diag(k)
+        u, v = np.linalg.solve(kk.T, base.tip_row), np.linalg.solve(kk, base.k_b)
+        c.append([(1.0 - base.tip_row @ v - static) / static])
+        jac.append((k * u * v / static)[None, :])
+    return np.concatenate(c), np.vstack(jac), (w2, vl, vr, nrm)
+
+
+def _newton(base: LinearChain, x: np.ndarray, x_ref: np.ndarray, target: np.ndarray, static: float | None,
+            iters: int, tol: float) -> tuple[np.ndarray, float]:
+    """Newton on the constraints with minimum-norm steps towards x_ref (log k)."""
+    err = np.inf
+    for _ in range(iters):
+        c, jm, _ = _constraints(base, x, target, static)
+        err = float(np.abs(c).max())
+        if err < tol:
+            break
+        y = np.linalg.lstsq(jm @ jm.T, jm @ (x - x_ref) - c, rcond=None)[0]
+        dx = x_ref + jm.T @ y - x
+        big = np.abs(dx).max()
+        x = x + (dx * (0.5 / big) if big > 0.5 else dx)
+    return x, err
+
+
 def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float | None,
                      iters: int = 60, tol: float = 1e-12) -> tuple[np.ndarray, float]:
     """Newton with minimum-norm steps in log k (towards the plain stiffness) on the constraints
     omega_n(chain) = target_n (n < m) and, if `static` is given, H_chain(0) = static."""
-    n, m = len(h), len(target)
     x0 = np.log(plain_stiffness(g, h))
-    x = x0.copy()
-    base = linear_chain(g, h, np.zeros(n))
-    err = np.inf
-    for _ in range(iters):
-        k = np.exp(x)
-        w2, vl, vr, nrm = _eig(base, np.diag(k))
-        if np.any(w2[:m] <= 0):
-            raise PipetteError("calibration: a chain mode went unstable (omega^2 <= 0)")
-        c = [0.5 * np.log(w2[:m] / target**2)]
-        jac = [0.5 * k[None, :] * (vl[:, :m] * vr[:, :m]).T / (nrm[:m, None] * w2[:m, None])]
-        if static is not None:
-            kk = base.stiffness + np.diag(k)
-            u, v = np.linalg.solve(kk.T, base.tip_row), np.linalg.solve(kk, base.k_b)
-            c.append([(1.0 - base.tip_row @ v - static) / static])
-            jac.append((k * u * v / static)[None, :])
-        c, jm = np.concatenate(c), np.vstack(jac)
-        err = float(np.abs(c).max())
-        if err < tol:
-            break
-        y = np.linalg.lstsq(jm @ jm.T, jm @ (x - x0) - c, rcond=None)[0]
-        dx = x0 + jm.T @ y - x
-        big = np.abs(dx).max()
-        x = x + (dx * (0.5 / big) if big > 0.5 else dx)
+    x, err = _newton(linear_chain(g, h, np.zeros(len(h))), x0.copy(), x0, target, static, iters, tol)
     return np.exp(x), err
 
 
+def participation_jacobian(ch: LinearChain, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tip participations P_n (m,) of the chain and dP_n / d k_i (m, N) (k_i = hinge stiffness).
+
+    P_n = (t.r_n) (l_n.m_b - l_n.k_b / w_n^2) / (l_n^T M r_n) is invariant to the scaling of r_n and
+    l_n, so the eigenvector derivatives need only their components along the other modes:
+    dr_n/dk_i = sum_{j != n} r_j l_j[i] r_n[i] / ((w_n^2 - w_j^2) l_j^T M r_j) (l_n alike), exact
+    for distinct frequencies. ch.null must be None (free or spring tip)."""
+    w2, vl, vr, nrm = _eig(ch)
+    a, b, c = ch.tip_row @ vr, vl.T @ ch.m_b, vl.T @ ch.k_b
+    p = a * (b - c / w2) / nrm
+    diff = w2[:m, None] - w2[None, :]
+    diff[np.arange(m), np.arange(m)] = np.inf
+    gm = 1.0 / (diff * nrm[None, :])  # (m, N)
+    da = vr[:, :m].T * ((gm * a) @ vl.T)
+    db = vl[:, :m].T * ((gm * b) @ vr.T)
+    dc = vl[:, :m].T * ((gm * c) @ vr.T)
+    dw2 = (vl[:, :m] * vr[:, :m]).T / nrm[:m, None]
+    am, bm, cm, wm = a[:m, None], b[:m, None], c[:m, None], w2[:m, None]
+    dp = (da * (bm - cm / wm) + am * (db - dc / wm) + am * cm / wm**2 * dw2) / nrm[:m, None]
+    return p[:m], dp
+
+
+def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarray, static: float | None,
+                       p_beam: np.ndarray, weight: np.ndarray, iters: int = 40, tol: float = 1e-12,
+                       reg: float = 1e-3) -> np.ndarray:
+    """Use the N - m (- 1) free directions of the stiffness solution to fit the participations.
+
+    Minimises ||weight (P_chain - P_beam)||^2 + reg^2 ||log k - log k_plain||^2 over the constraint
+    manifold (Gauss-Newton steps from the KKT system of the linearised problem, each projected back
+    onto the constraints by _newton and accepted only if the objective decreases): the frequencies
+    and the static gain stay exact, so the result is never worse than the minimum-norm start in the
+    objective. The weight is the ringing amplitude per unit P_n after the impulsive start,
+    b'(0+) / omega_n (relative to mode 1)."""
+    n = len(h)
+    base = linear_chain(g, h, np.zeros(n))
+    x0 = np.log(plain_stiffness(g, h))
+    x = np.log(k)
+
+    def objective(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        p, dp = participation_jacobian(dataclasses.replace(base, stiffness=base.stiffness + np.diag(np.exp(x))),
+                                       len(target))
+        r = np.concatenate([weight * (p - p_beam), reg * (x - x0)])
+        jr = np.vstack([weight[:, None] * dp * np.exp(x)[None, :], reg * np.eye(n)])
+        return float(r @ r), r, jr
+
+    f, r, jr = objective(x)
+    for _ in range(iters):
+        c, jc, _ = _constraints(base, x, target, static)
+        nc = len(c)
+        kkt = np.zeros((n + nc, n + nc))
+        kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = jr.T @ jr, jc.T, jc
+        dx = np.linalg.lstsq(kkt, np.concatenate([-(jr.T @ r), -c]), rcond=None)[0][:n]
+        dx *= min(1.0, 0.3 / max(np.abs(dx).max(), 1e-300))  # trust region in log k
+        accepted = False
+        for alpha in 0.5 ** np.arange(8):
+            xt, err = _newton(base, x + alpha * dx, x + alpha * dx, target, static, 20, tol)
+            if err < tol:
+                ft, rt, jrt = objective(xt)
+                if ft < f:
+                    accepted = True
+                    break
+        if not accepted:
+            break
+        done = f - ft < 1e-8 * f
+        x, f, r, jr = xt, ft, rt, jrt
+        if done:
+            break
+    return np.exp(x)
+
+
+@functools.lru_cache(maxsize=128)
+def _continuous_match_count(groups: Groups, segments: int, m_max: int, static: bool, tolerance: float) -> int:
+    """The largest m <= m_max whose continuous-time (dt -> 0) targets the chain can match.
+
+    The pre-warp lowers the high targets at a large dt, so more modes are reachable there; fixing m
+    by the dt -> 0 problem keeps the matched set (and the solution) the same at every timestep."""
+    h = np.full(segments, 1.0 / segments)
+    om = beam_modes(groups, m_max)[0]
+    g_static = beam_static_gain(groups) if static else None
+    for m in range(m_max, 0, -1):
+        k, err = _solve_stiffness(groups, h, om[:m], g_static)
+        if err <= tolerance and np.all(np.isfinite(k)):
+            return m
+    return 0
+
+
 def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, method: str = "spectrum",
-              modes: int | None = None, static: bool = True, tolerance: float = 1e-9) -> ChainCalibration:
+              modes: int | None = None, static: bool = True, fit: str = "participation",
+              tolerance: float = 1e-9) -> ChainCalibration:
     """Chain parameters for `groups` with `segments` uniform rods.
 
     timestep: the MuJoCo Euler dt (units of 1/f0) to pre-warp for; None = match the continuous
     spectrum. method: "spectrum" (match the first `modes` frequencies, default floor(f N) with f = MATCH_FRACTION[tip], plus the
-    static tip gain for a spring tip) or "plain" (EI/h, clamp 2 EI/h). If Newton cannot reach
-    `tolerance` with m modes it retries with m - 1 (noted in `notes`).
+    static tip gain for a spring tip) or "plain" (EI/h, clamp 2 EI/h). fit: how the N - m (- 1)
+    free directions of the stiffness are fixed: "participation" (default: least-squares fit of the
+    matched modes' tip participations, and m capped at what the dt -> 0 problem can match, so the
+    solution is the same at every dt) or "minimum_norm" (the closest to the plain stiffness: drifts
+    with dt, kept for comparison). If Newton cannot reach `tolerance` with m modes it retries with
+    m - 1 (noted in `notes`).
     Raises CaseError for bad arguments, PipetteError beyond flutter/buckling.
     """
     if method not in METHODS:
         raise CaseError(f"calibration method {method!r}: accepted: {', '.join(METHODS)}")
+    if fit not in FITS:
+        raise CaseError(f"calibration fit {fit!r}: accepted: {', '.join(FITS)}")
     if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or not 2 <= segments <= 2000:
         raise CaseError(f"segments {segments!r}: accepted: a whole number from 2 to 2000")
     if timestep is not None and not (math.isfinite(timestep) and timestep > 0):
@@ -358,12 +464,21 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
     k, err = plain_stiffness(groups, h), 0.0
     omega_beam = np.zeros(0)
     target = np.zeros(0)
-    beam_om = beam_modes(groups, m)[0] if m else np.zeros(0)
+    robust = fit == "participation"
+    if robust and m and modes is None:
+        m_reach = _continuous_match_count(groups, n, m, want_static, tolerance)
+        if m_reach < m:
+            notes.append(f"m = {m_reach}: the most modes the chain matches as dt -> 0 (of {m})")
+        m = m_reach
+    beam_om, beam_p = beam_modes(groups, m) if m else (np.zeros(0), np.zeros(0))
     while m > 0:
         omega_beam = beam_om[:m]
         target = prewarp(omega_beam, groups.kappa, timestep)
         k, err = _solve_stiffness(groups, h, target, g_static if want_static else None)
         if err <= tolerance and np.all(np.isfinite(k)):
+            if robust and groups.tip != "pinned" and m < n:
+                k = _fit_participation(groups, h, k, target, g_static if want_static else None, beam_p[:m],
+                                       omega_beam[0] / omega_beam)
             break
         notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
         m -= 1

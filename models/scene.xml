@@ -42,7 +42,6 @@
     <material name="mercury" rgba="0.38 0.40 0.44 1" specular="1" shininess="1" reflectance="0.3"/>
     <material name="oolemma" rgba="0.93 0.78 0.62 0.75" specular="0.2" shininess="0.2"/>
     <material name="zona" rgba="0.85 0.88 0.80 0.22" specular="0.1"/>
-    <material name="holder" rgba="0.35 0.36 0.40 1" specular="0.4" shininess="0.5"/>
   </asset>
 
   <worldbody>

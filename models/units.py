@@ -93,6 +93,7 @@ def _units(case: Case) -> ModelUnits:
 
 
 def constants(groups: Groups) -> ChainConstants:
+    """EI, rhoA, c, T and k_L of the continuum in model units (the groups themselves, rhoA = 1)."""
     return ChainConstants(bending_stiffness=groups.lam, mass_per_length=1.0, damping=groups.kappa,
                           axial_force=groups.zeta,
                           tip_spring=groups.lam * groups.phi if groups.tip == "spring" else 0.0)

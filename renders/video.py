@@ -118,6 +118,7 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
         if np.shape(v) != t_star.shape:
             raise RenderError(f"history[{k!r}]: shape {np.shape(v)}, expected {t_star.shape}")
     cam = model.camera(camera)
+    fovy0 = float(model.cam_fovy[cam.id])  # restored at the end: a second call must not widen it again
     # the cameras are framed for 16:9; a narrower frame keeps the horizontal field (the tip's length)
     aspect = width / height
     if aspect < 16 / 9:
@@ -137,15 +138,16 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
     except Exception as e:  # the GL context: a missing or broken system library
+        model.cam_fovy[cam.id] = fovy0
         raise RenderError(f"cannot create an off-screen GL context ({type(e).__name__}: {e})".splitlines()[0]) from None
     try:
-        mesh_id = model.mesh("oolemma_mesh").id if scene.dent_weight is not None else None
+        mesh = model.mesh("oolemma_mesh") if scene.dent_weight is not None else None
         for i, ts in enumerate(t_star):
             scene.pose(data, {k: v[i] for k, v in history.items()}, magnify=magnify)
-            if mesh_id is not None:  # the dent follows the tip: re-upload the oolemma's vertices
-                adr, n = int(model.mesh_vertadr[mesh_id]), int(model.mesh_vertnum[mesh_id])
+            if mesh is not None:  # the dent follows the tip: re-upload the oolemma's vertices
+                adr, n = int(mesh.vertadr[0]), int(mesh.vertnum[0])
                 model.mesh_vert[adr:adr + n] = scene.dent_vertices(data)
-                mujoco.mjr_uploadMesh(model, renderer._mjr_context, mesh_id)  # Renderer keeps its context private
+                mujoco.mjr_uploadMesh(model, renderer._mjr_context, mesh.id)  # Renderer keeps its context private
             renderer.update_scene(data, camera=camera, scene_option=opt)
             frame = renderer.render()
             if annotate:
@@ -155,6 +157,7 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
             out[i] = frame
     finally:
         renderer.close()
+        model.cam_fovy[cam.id] = fovy0
     return out
 
 

@@ -94,6 +94,13 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     linear: displacements shrunk by units.LINEAR_SCALE (the linear PDE) or the true a0/L
     (geometric); None = pipette.KINEMATICS of the case's fidelity.
     """
+    return _simulate(case, stations=stations, segments=segments, model=model, progress=progress, linear=linear)[0]
+
+
+def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, model: mujoco.MjModel | None,
+              progress: bool | None, linear: bool | None, reaction: bool = False) -> tuple[Run, np.ndarray | None]:
+    """simulate(); with reaction=True also the pinned tip's lateral reaction (S,) in model force
+    units at the output samples (`pin_reaction`; needs output samples that are states)."""
     t0 = time.perf_counter()
     if linear is None:
         linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
@@ -171,12 +178,43 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     if track > TRACKING_LIMIT:
         raise SimulationError(f"{case.name}: the holder missed the base history by {track:.3g} a0 "
                               f"(limit {TRACKING_LIMIT:g} a0); the drive cannot follow this base motion at dt = {dt:g}")
+    force = None
+    if reaction:
+        if not stride:
+            raise SimulationError(f"{case.name}: the pinned reaction needs a timestep dividing the output interval "
+                                  f"{pipette.output_interval(case):g} (mujoco.timestep_star = {dt:g})")
+        force = pin_reaction(model, kept_states[idx], idx * stride, case=case, amplitude=amp)
     meta = {"segments": len(_layout(model)[1]), "timestep_star": dt, "calibration": cal_name, "steps": steps,
             "tracking_error": track, "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
     return Run(t_star=t_out, stations=stations, w_star=w_model / amp,
-               base_star=base_model / amp, meta=meta)
+               base_star=base_model / amp, meta=meta), force
+
+
+def pin_reaction(model: mujoco.MjModel, states: np.ndarray, step_index: np.ndarray, *, case: Case,
+                 amplitude: float) -> np.ndarray:
+    """Lateral force (S,) the pinned tip exerts on the membrane, model units, for FULLPHYSICS
+    states (S, nstate) reached after step_index (S,) steps: the world-y row of the connect
+    `membrane_pin` in efc_force, from mj_forward with that step's drive control (the force the
+    Euler step from that state applies). efc_force acts on the tip (J = J_tip - J_anchor); the
+    membrane gets its opposite."""
+    eq = model.equality("membrane_pin").id
+    data = mujoco.MjData(model)
+    i_drive = model.actuator("drive").id
+    _, omega_s = drive.drive_parameters(model)
+    out = np.empty(len(states))
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for j, (state, n) in enumerate(zip(states, step_index)):
+        mujoco.mj_setState(model, data, state, spec_state)
+        data.ctrl[i_drive] = drive.controls(case.base, timestep=model.opt.timestep, steps=1, amplitude=amplitude,
+                                            servo_omega=omega_s, start=int(n))[0]
+        mujoco.mj_forward(model, data)
+        rows = np.nonzero((data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (data.efc_id == eq))[0]
+        if len(rows) != 3:
+            raise SimulationError(f"membrane_pin: expected 3 connect rows in efc data, found {len(rows)}")
+        out[j] = -data.efc_force[rows[1]]  # rows: x, y, z of pos_tip - pos_anchor (world frame)
+    return out
 
 
 def trace(case: Case, *, station: float = 1.0, segments: int | None = None, progress: bool | None = None,
@@ -263,14 +301,31 @@ def profiles(case: Case, x: np.ndarray, *, segments: int | None = None, progress
 
 
 def shear_force(case: Case, *, segments: int | None = None) -> dict:
-    """Tip shear force of a spring tip, F_s = k_L a0 w*(1, t) (N for physical cases, else in units
-    of k_L a0), the columns of compare/analytic.py's shear_force. Returns {"t_star", "force", "unit", "meta"}."""
+    r"""Tip shear force, the columns of compare/analytic.py's shear_force: {"t_star", "force", "unit", "meta"}.
+
+    spring: F_s = k_L a0 w*(1, t) (N for physical cases, else in units of k_L a0).
+    pinned: the lateral force of the tip on the membrane, read from the engine's constraint force
+    (efc_force of the equality membrane_pin, `pin_reaction`), the beam's EI a0/L^3 w*'''(1, t)
+    (N for physical cases, else in units of EI a0/L^3). As in analytic.py it converges only with a
+    smooth onset (an impulsive start rings every mode's shear with O(1) weight).
+    """
     from icsi_pipette.errors import PipetteError
 
-    if case.groups.tip != "spring":
-        raise PipetteError(f"shear_force --method mujoco: tip = {case.groups.tip} (accepted: tip = spring)")
-    tr = trace(case, station=1.0, segments=segments)
+    tip = case.groups.tip
+    if tip not in ("spring", "pinned"):
+        raise PipetteError(f"shear_force --method mujoco: tip = {tip} carries no shear (accepted: tip = spring or pinned)")
     p = case.physical
+    if tip == "spring":
+        tr = trace(case, station=1.0, segments=segments)
+        if p is not None:
+            return {"t_star": tr.t_star, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
+        return {"t_star": tr.t_star, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}
+    r, force = _simulate(case, stations=(0.5,), segments=segments, model=None, progress=None, linear=None,
+                         reaction=True)
+    # model units: EI = lambda, L = 1 and one a0 = the model amplitude, so this is in EI a0 / L^3
+    scaled = force / (case.groups.lam * r.meta["model_amplitude"])
+    meta = {**r.meta, "onset": case.base.onset}
     if p is not None:
-        return {"t_star": tr.t_star, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
-    return {"t_star": tr.t_star, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}
+        return {"t_star": r.t_star, "force": p.bending_stiffness * p.amplitude / p.length**3 * scaled, "unit": "N",
+                "meta": meta}
+    return {"t_star": r.t_star, "force": scaled, "unit": "EI a0/L^3", "meta": meta}

@@ -32,7 +32,6 @@ import copy
 import csv
 import dataclasses
 import hashlib
-import importlib
 import inspect
 import itertools
 import json
@@ -60,8 +59,8 @@ AXIS_KEYS = ("values", "start", "stop", "num", "spacing", "group")
 ROW_VERSION = 1  # part of every point's key: bump when a row's meaning changes
 MAX_POINTS = 100_000
 
-# method name -> "module:function", the cli's registry without "holder" (which needs a [holder]
-# table the sweep does not vary); a sweep may also give "module:function".
+# method name -> "module:function": the cli's registry, restricted to the three solvers that sweeps
+# have offered (not "holder"); a sweep may also give "module:function".
 TRACE = {k: v for k, v in cli.TRACE.items() if k in ("analytic", "numeric", "mujoco")}
 # scalar meta entries copied into the row when a method reports them: (row suffix, meta keys)
 META_COLUMNS = (("segments", ("segments", "N")), ("dt_star", ("timestep_star", "dt_star")),
@@ -388,6 +387,7 @@ def point_key(data: dict[str, Any], values: dict[str, Any], methods: tuple[str, 
 
 
 def method_label(method: str) -> str:
+    """The method's suffix in column names: its registry name, or "module:function" made an identifier."""
     return method if method in TRACE else "".join(c if c.isalnum() else "_" for c in method)
 
 
@@ -428,13 +428,15 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
             kwargs = {"progress": False} if "progress" in inspect.signature(solver).parameters else {}
             tr = solver(c, station=station, **kwargs)
             w = np.asarray(tr.w_star, dtype=float)
-            if w.shape != c.time_grid().shape or not np.all(np.isfinite(w)):
-                raise PipetteError(f"returned {w.shape} samples or non-finite values")
+            if w.shape != c.time_grid().shape:
+                raise PipetteError(f"w_star of shape {w.shape} (accepted: ({c.samples},), the case's time grid)")
+            if not np.all(np.isfinite(w)):
+                raise PipetteError("non-finite w_star (accepted: finite values)")
         except Exception as e:  # a failed point is recorded, not fatal
             errors.append(f"{m}: {_one_line(e)}")
-            row[f"wall_s_{lab}"] = time.perf_counter() - t0
             continue
-        row[f"wall_s_{lab}"] = time.perf_counter() - t0
+        finally:
+            row[f"wall_s_{lab}"] = time.perf_counter() - t0
         traces[m] = tr
         peak = float(np.max(np.abs(w)))
         row[f"peak_w_star_{lab}"] = peak
@@ -510,7 +512,7 @@ def _processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None)
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_THREAD_VARS = cli.BLAS_THREAD_VARS
 
 
 def _dask(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:

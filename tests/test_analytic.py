@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from beam_roots import cantilever_wavenumbers, clamped_pinned_wavenumbers
 from scipy.optimize import brentq
 
 from icsi_pipette.compare import analytic as an
@@ -28,15 +29,8 @@ def _scaled(periods=6.0, samples=3001, excitation=None, **groups) -> case.Case:
     return case.from_dict(data)
 
 
-def _roots(func, guess, n):
-    """Independent roots: brentq in [guess - 0.5, guess + 0.5] around the asymptotic guess."""
-    return np.array([brentq(func, guess(k) - 0.5, guess(k) + 0.5, xtol=1e-14) for k in range(1, n + 1)])
-
-
-# cos k + 1/cosh k = 0 is 1 + cos k cosh k = 0 divided by cosh k (no overflow at k ~ 190)
-K_FREE = _roots(lambda k: math.cos(k) + 1 / math.cosh(k), lambda n: (n - 0.5) * math.pi, 60)
-# tan k = tanh k  <=>  sin k - cos k tanh k = 0
-K_PINNED = _roots(lambda k: math.sin(k) - math.cos(k) * math.tanh(k), lambda n: (n + 0.25) * math.pi, 60)
+K_FREE = cantilever_wavenumbers(60)
+K_PINNED = clamped_pinned_wavenumbers(60)
 
 
 # ------------------------------------------------------------------------------ eigenvalues
@@ -209,7 +203,7 @@ def test_truncation_estimate_bounds_the_error():
     assert err < tr.meta["truncation_error"]  # the estimate is an upper bound (measured 7x)
 
 
-def test_pinned_tip_does_not_move_and_smooth_onset_converges():
+def test_pinned_tip_does_not_move_but_its_interior_does():
     c = _scaled(lam=5.38, kappa=64.4, eta=0.17, tip="pinned")
     assert np.max(np.abs(an.trace(c, count=60).w_star)) < 1e-13  # X_n(1) = f(1) = 0
     mid = an.trace(c, station=0.5, count=60)
@@ -239,7 +233,9 @@ def test_spectrum_and_first_mode_amplitude():
     # clamped-free participation of mode 1 at the tip: X_1(1) int X_1 / int X_1^2 = 1.5660
     assert s["amplitude"][0] == pytest.approx(1.5660, abs=1e-4)
     sp = an.spectrum(case.load("fig4_empty_scaled"), count=5)
-    assert sp["ratio"][0] == 1.0 and np.all(np.diff(sp["omega"]) > 0)
+    # free tip, no axial load: omega_n / omega_1 = (k_n / k_1)^2 (independent roots, ~1e-14)
+    assert sp["ratio"] == pytest.approx((K_FREE[:5] / K_FREE[0]) ** 2, rel=1e-9)
+    assert np.all(np.diff(sp["omega"]) > 0)
     assert sp["amplitude"][0] > 4 * sp["amplitude"][1]  # mode 1 near the forcing (Fig. 4d)
 
 
@@ -250,6 +246,7 @@ def test_shear_force_units_and_errors():
     p = case.load("fig6_empty").physical
     assert ph["unit"] == "N"
     tr = an.trace(case.load("fig6_empty"))
+    # F_s = k_L a0 w*(1, t) (paper); forces ~1e-6 N, so 1e-18 N is round-off
     assert np.allclose(ph["force"], p.stiffness * p.amplitude * tr.w_star, rtol=0, atol=1e-18)
     with pytest.raises(PipetteError, match="tip = free"):
         an.shear_force(case.load("fig5_empty_scaled"))
@@ -259,3 +256,10 @@ def test_shear_force_units_and_errors():
 def test_bad_station(station):
     with pytest.raises(PipetteError, match="station"):
         an.trace(case.load("fig5_empty_scaled"), station=station)
+
+
+@pytest.mark.parametrize("field", ["zeta", "kappa", "phi"])
+@pytest.mark.parametrize("value", [-1.0, float("nan")])
+def test_bad_group_names_the_field(field, value):
+    with pytest.raises(PipetteError, match=rf"^{field} = .*accepted: finite and >= 0"):
+        an.eigen(_groups(**{field: value}), 4)

@@ -157,3 +157,53 @@ def test_input_checks():
         cal.calibrate(g, 8, -1.0)
     with pytest.raises(CaseError, match="modes"):
         cal.calibrate(g, 8, modes=9)
+
+
+# ------------------------------------------------------------------------------ timestep robustness
+# The automatic dt of models/pipette.py for N = 16 (0.75 x the plain chain's Euler limit, snapped to
+# the 0.002 output interval): 1e-3 for the mercury cases, 1/3000 for the empty ones.
+_DT_AUTO_16 = {"fig4_mercury": 1e-3, "fig5_mercury": 1e-3, "fig6_mercury": 1e-3,
+               "fig4_empty": 1 / 3000, "fig5_empty": 1 / 3000, "fig6_empty": 1 / 3000}
+
+
+def _replica_error(cs, ref, dt: float, **kw) -> float:
+    c = cal.calibrate(cs.groups, 16, dt, **kw)
+    tip = cal.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    return float(np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max())
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_smaller_timestep_is_not_less_accurate(name):
+    # A user-fixed dt below the automatic one must not cost accuracy. Slack 1e-3 (0.1 % of the
+    # peak): as dt -> 0 the Euler chain tends to the continuous chain, whose error (measured 0.02 to
+    # 0.06 % above the automatic dt's, docs/CALIBRATION.md) no calibration removes: at the automatic
+    # dt Euler lifts the unmatched top modes towards the beam's. The drift this pins was 0.9 %
+    # (fig6_empty: 0.13 % -> 1.04 % with the minimum-norm stiffness, the counter-check below).
+    from icsi_pipette.compare import analytic
+
+    cs = case.load(name)
+    ref = analytic.trace(cs)
+    dt = _DT_AUTO_16[name]
+    e_auto, e_quarter = _replica_error(cs, ref, dt), _replica_error(cs, ref, dt / 4)
+    assert e_quarter <= e_auto + 1e-3, (e_auto, e_quarter)
+    assert e_auto < 0.005  # and the automatic dt keeps its accuracy (measured 0.015-0.40 %)
+    if name == "fig6_empty":  # the counter-check: the old minimum-norm fix of the free directions
+        assert _replica_error(cs, ref, dt / 4, fit="minimum_norm") > e_auto + 5e-3
+
+
+def test_participation_jacobian_matches_finite_differences():
+    g = _groups("fig6_mercury")  # spring tip with the follower load: the non-symmetric case
+    h = np.full(10, 0.1)
+    k = cal.plain_stiffness(g, h) * np.exp(0.1 * np.random.default_rng(1).standard_normal(10))
+    base = cal.linear_chain(g, h, np.zeros(10))
+    with_k = lambda kk: dataclasses.replace(base, stiffness=base.stiffness + np.diag(kk))
+    p, dp = cal.participation_jacobian(with_k(k), 6)
+    np.testing.assert_allclose(p, cal.chain_modes(with_k(k))[1][:6], rtol=1e-10)
+    fd = np.empty_like(dp)
+    for i in range(10):
+        step = np.zeros(10)
+        step[i] = 1e-4 * k[i]
+        fd[:, i] = (cal.participation_jacobian(with_k(k + step), 6)[0]
+                    - cal.participation_jacobian(with_k(k - step), 6)[0]) / (2 * step[i])
+    # central differences at a relative step 1e-4: O(1e-8) truncation, measured 2e-8 of max |dP|
+    np.testing.assert_allclose(fd, dp, atol=1e-6 * np.abs(dp).max())

@@ -233,3 +233,34 @@ def test_cli_trace_writes_named_columns_in_csv_and_npz(tmp_path):
     # a scaled case has no seconds or metres
     assert cli.main(["trace", "fig4_mercury_scaled", "--out", str(csv)]) == 0
     assert set(read_csv(csv)) == {"t_star", "w_star", "base_star"}
+
+
+def nan_trace(c, *, station=1.0):
+    """A stand-in solver whose run went wrong halfway (NaN from some step on)."""
+    from icsi_pipette.trace import Trace
+
+    t = c.time_grid()
+    w = np.where(t < 1.0, np.sin(t), np.nan)
+    return Trace(method="nan", station=station, t_star=t, w_star=w, base_star=c.base(t))
+
+
+def test_cli_trace_refuses_non_finite_values(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(cli.TRACE, "nan", "test_cases:nan_trace")
+    out = tmp_path / "t.csv"
+    assert cli.main(["trace", "fig4_mercury", "--method", "nan", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "non-finite w_star" in err and not out.exists()
+
+
+def test_si_conversions_need_a_physical_case():
+    from icsi_pipette.errors import PipetteError
+    from icsi_pipette.models import units
+
+    c = case.load("fig6_empty")
+    p = c.physical
+    # the definitions (eq. 7-10 and F_s = k_L a0 w*), one unit of each scaled quantity
+    assert units.seconds(c, 1.0) == 1 / p.frequency and units.metres(c, 1.0) == p.amplitude
+    assert units.spring_force(c, 1.0) == p.stiffness * p.amplitude
+    assert units.hertz(c, 2 * math.pi) == pytest.approx(p.frequency, rel=1e-15)
+    with pytest.raises(PipetteError, match="fig6_empty_scaled: a group-only case"):
+        units.seconds(case.load("fig6_empty_scaled"), 1.0)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import pathlib
 
 import mujoco
 import numpy as np
@@ -206,3 +207,54 @@ def test_cli_compare_prints_metrics_and_writes_the_overlay(tmp_path, capsys):
     assert mj["e_max"] < 0.005 and mj["segments"] == pipette.SEGMENTS["default"]
     assert fe["e_max"] < 1e-3  # the finite-element solution holds 0.1 % on every bundled case
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fixed_smaller_timestep_is_not_less_accurate():
+    # docs/MUJOCO.md 6.0: fig6_empty at the default N was 0.13 % at the automatic dt but 1.03 % at
+    # dt/4 (minimum-norm stiffness); the participation fit keeps dt/4 within the Euler effect of
+    # test_calibration.py's replica check (slack 0.1 % of the peak, measured +0.03 %).
+    c = case.load("fig6_empty")
+    ref = _analytic("fig6_empty")
+    auto = run.trace(c)
+    dt = auto.meta["timestep_star"]
+    small = run.trace(c.replace(mujoco=dataclasses.replace(c.mujoco, timestep_star=dt / 4)))
+    assert small.meta["timestep_star"] == pytest.approx(dt / 4)
+    e_auto, e_small = metrics.compare(ref, auto)["e_max"], metrics.compare(ref, small)["e_max"]
+    assert e_small <= e_auto + 1e-3, (e_auto, e_small)
+
+
+def _pinned_smooth(periods: float = 2.0) -> case.Case:
+    # the physical empty pipette in liquid (fig5_empty) pressed on a pinned membrane, smooth onset
+    # (onset_time 50 us = 0.3 periods): analytic.py's reaction series converges only then
+    import tomllib
+
+    data = tomllib.loads((pathlib.Path(case.__file__).parent / "cases" / "fig5_empty.toml").read_text())
+    data.pop("case")
+    data["membrane"] = {"contact": "pinned"}
+    data["excitation"].update(onset="smooth", onset_time=5e-5)
+    data["output"] = {"periods": periods, "samples": 1001}
+    return case.from_dict(data, name="pinned_smooth")
+
+
+def test_pinned_shear_force_matches_the_analytic_reaction():
+    c = _pinned_smooth()
+    ref = analytic.shear_force(c)
+    got = run.shear_force(c)
+    assert got["unit"] == ref["unit"] == "N"
+    np.testing.assert_allclose(got["t_star"], ref["t_star"])
+    peak = np.abs(ref["force"]).max()
+    assert ref["meta"]["series_change_half_modes"] < 1e-3  # the reference itself has converged
+    # Tolerance 2 % of the peak: the pinned chain matches frequencies, not the reaction's modal
+    # weights; measured 0.89 % at N = 16 and 0.36 % at N = 32 (converging), sign and phase included.
+    assert np.abs(got["force"] - ref["force"]).max() < 0.02 * peak
+    # scaled units: the same groups without SI data give the force in EI a0 / L^3, the N values
+    # divided by EI a0 / L^3 (same model: the nominal a0/L of group-only cases is fig5's 12 um / 1.1 mm)
+    g = c.groups
+    scaled = _scaled({"lambda": g.lam, "kappa": g.kappa, "eta": g.eta, "tip": "pinned", "onset_time": 0.3},
+                     excitation={"onset": "smooth"})
+    assert scaled.groups == g
+    got_scaled = run.shear_force(scaled)
+    assert got_scaled["unit"] == analytic.shear_force(scaled)["unit"] == "EI a0/L^3"
+    p = c.physical
+    np.testing.assert_allclose(got_scaled["force"] * p.bending_stiffness * p.amplitude / p.length**3, got["force"],
+                               rtol=1e-9, atol=1e-9 * peak)

@@ -9,7 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from beam_roots import cantilever_wavenumbers
 
 from icsi_pipette.compare import numeric
 from icsi_pipette.errors import PipetteError
@@ -21,12 +21,6 @@ def _case(**scaled) -> case.Case:
               "excitation": scaled.get("excitation", {"kind": "decaying_sine"}),
               "output": scaled.get("output", {"periods": 6.0, "samples": 3001})}
     return case.from_dict(tables)
-
-
-def _cantilever_k(n: int) -> np.ndarray:
-    """Roots of 1 + cos k cosh k = 0 (clamped-free beam), solved here."""
-    f = lambda k: np.cos(k) + 1.0 / np.cosh(k)  # same roots, no overflow
-    return np.array([brentq(f, (i + 0.1) * np.pi, (i + 0.9) * np.pi) for i in range(n)])
 
 
 def test_shape_function_derivatives_match_finite_differences():
@@ -64,7 +58,7 @@ def test_cubic_element_matrices_are_the_textbook_ones():
 
 def test_cubic_hermite_frequencies_converge_at_order_four():
     c = _case(kappa=0.0)
-    exact = np.sqrt(c.groups.lam) * _cantilever_k(3) ** 2
+    exact = np.sqrt(c.groups.lam) * cantilever_wavenumbers(3) ** 2
     errs = []
     for ne in (4, 8, 16):
         om = np.array([m.omega for m in numeric.modes(c, count=3, elements=ne, degree=3)])
@@ -78,7 +72,7 @@ def test_cubic_hermite_frequencies_converge_at_order_four():
 
 def test_high_order_elements_converge_exponentially():
     c = _case(kappa=0.0)
-    exact = np.sqrt(c.groups.lam) * _cantilever_k(8) ** 2
+    exact = np.sqrt(c.groups.lam) * cantilever_wavenumbers(8) ** 2
     e8 = np.abs([m.omega for m in numeric.modes(c, count=8, elements=4, degree=8)] / exact - 1)
     e16 = np.abs([m.omega for m in numeric.modes(c, count=8, elements=4, degree=16)] / exact - 1)
     assert e8.max() > 1e-6  # degree 8 on 4 elements does not resolve mode 8 ...
@@ -195,3 +189,9 @@ def test_flutter_names_zeta():
     undamped = beyond.replace(groups=dataclasses.replace(beyond.groups, kappa=0.0))
     with pytest.raises(PipetteError, match="zeta"):
         numeric.trace(undamped)
+
+
+@pytest.mark.parametrize("kw, field", [({"elements": 0}, "elements 0"), ({"degree": 2}, "degree 2")])
+def test_bad_resolution_names_the_field(kw, field):
+    with pytest.raises(PipetteError, match=field):  # not silently replaced by the default
+        numeric.trace(_case(), **kw)

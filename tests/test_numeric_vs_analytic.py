@@ -15,9 +15,10 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
+from beam_roots import cantilever_wavenumbers
 
 from icsi_pipette.compare import analytic, metrics, numeric
+from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import case
 
 TOL = 1e-3  # the requirement, e_max / peak
@@ -62,7 +63,7 @@ def test_critical_load_agrees():
         below = c.replace(groups=dataclasses.replace(c.groups, zeta=crit * (1 - 1e-4)))
         above = c.replace(groups=dataclasses.replace(c.groups, zeta=crit * (1 + 1e-4)))
         numeric.modes(below, count=3, elements=6, degree=20)
-        with pytest.raises(Exception, match="zeta"):
+        with pytest.raises(PipetteError, match="zeta"):
             numeric.modes(above, count=3, elements=6, degree=20)
 
 
@@ -76,7 +77,7 @@ def test_pinned_tip():
 
 def test_mode_one_critically_damped():
     # kappa = 2 omega_1 (the paper's eq. 27 is singular there); omega_1 = sqrt(lam) k_1^2
-    k1 = brentq(lambda k: np.cos(k) + 1 / np.cosh(k), 1.0, 3.0)
+    k1 = cantilever_wavenumbers(1)[0]
     c = case.load("fig5_mercury")
     c = _designed("fig5_mercury", kappa=2 * np.sqrt(c.groups.lam) * k1**2)
     assert _e_max(c) < TOL
@@ -127,3 +128,15 @@ def test_modes_one_to_five(name, zeta_frac):
     n = np.array([m.omega for m in numeric.modes(c, count=5)])
     np.testing.assert_allclose(n, a, rtol=1e-8)
     np.testing.assert_allclose([m.damping_ratio for m in numeric.modes(c, count=5)], c.groups.kappa / (2 * a), rtol=1e-8)
+
+
+def test_compare_refuses_a_nan_trace():
+    # a NaN sample would otherwise vanish in max() / argmax() and report a plausible e_max
+    from icsi_pipette.trace import Trace
+
+    t = np.linspace(0.0, 1.0, 11)
+    good = Trace(method="analytic", station=1.0, t_star=t, w_star=np.sin(t), base_star=t)
+    bad = dataclasses.replace(good, method="broken", w_star=np.where(t > 0.5, np.nan, np.sin(t)))
+    assert metrics.compare(good, good)["e_max"] == 0.0
+    with pytest.raises(PipetteError, match="broken trace has non-finite values"):
+        metrics.compare(good, bad)

@@ -138,7 +138,7 @@ def test_row_is_the_direct_solution(tmp_path):
         peak = float(np.max(np.abs(numeric.trace(c).w_star)))
         assert r["peak_w_star_numeric"] == peak
         assert r["F_s_max_N"] == pytest.approx(c.physical.stiffness * 12e-6 * peak, rel=1e-15)  # F_s = k_L a0 w*
-        assert r["zeta"] == c.groups.zeta and r["axial_force_N"] == 2.273e-6
+        assert r["zeta"] == c.groups.zeta and r["axial_force_N"] == c.physical.axial_force
     # Fig. 7(a)'s trend: a stiffer membrane takes a larger shear force, for both fills
     by = {(r["fill.material"], r["membrane.stiffness"]): r["F_s_max_N"] for r in res.rows}
     assert by["empty", 1.0] > by["empty", 0.1] and by["mercury", 1.0] > by["mercury", 0.1]
