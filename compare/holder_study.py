@@ -103,6 +103,15 @@ def summary(data: dict) -> dict:
     }
 
 
+def _save(fig, path: str | pathlib.Path) -> None:
+    from icsi_pipette.trace import atomic_write
+
+    import matplotlib.pyplot as plt
+
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+
+
 def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     import matplotlib
 
@@ -128,8 +137,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     fig.suptitle("Holder with a negligible pipette (M_h = 1e8 rhoA L)")
     fig.tight_layout()
     files.append(str(out / "holder_shoulder.png"))
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name, v in data["cases"].items():
@@ -146,8 +154,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     files.append(str(out / "holder_mass_ratio.png"))
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, files[-1])
 
     fig, axs = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for ax, (name, v) in zip(axs, data["traces"].items()):
@@ -161,8 +168,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     axs[-1].set_xlabel("t* = f0 t")
     fig.tight_layout()
     files.append(str(out / "holder_traces.png"))
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, files[-1])
 
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     from icsi_pipette.models import holder as holder_mod
@@ -189,8 +195,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     ax[1].set_xlabel("pulse width / holder period")
     fig.tight_layout()
     files.append(str(out / "holder_pulse.png"))
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    _save(fig, files[-1])
     return files
 
 

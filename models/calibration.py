@@ -11,9 +11,12 @@ the static tip gain). `calibrate` keeps the segments uniform rods (mass = length
 m h^2/12: the in-engine drag stays exactly c x mass) and solves for the N hinge stiffnesses so that
 
 - the chain's first m frequencies equal the beam's exactly (Newton on d omega_n^2 / d k_i =
-  k-weighted left x right eigenvector products, minimum-norm steps towards the plain stiffness), and
+  k-weighted left x right eigenvector products, minimum-norm steps towards the plain stiffness),
 - for a spring tip, the static tip gain H(0) equals the beam's (else the quasi-static compliance and
-  with it every P_n drifts),
+  with it every P_n drifts), and
+- the N - m (- 1) directions these equations leave free fit the matched modes' tip participations
+  (least squares on the constraint manifold): without it the solution drifts with dt (fig6_empty at
+  N = 16: 0.13 % at the automatic dt, 1.04 % at dt/4; docs/CALIBRATION.md),
 
 where "the beam's" frequencies are pre-warped for MuJoCo's semi-implicit Euler at the given dt: with
 the explicit, mass-proportional drag kappa_m the discrete modal map has the characteristic polynomial

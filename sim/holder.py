@@ -121,7 +121,7 @@ def with_holder(case: Case, *, mass_ratio: float | None = None, shape: str | Non
     """The case with a [holder]/[pulse]: its own, else f_h = f0, eps_h = eps and an ideal impulse for
     a0 (the paper's shoulder exactly, for a rigid holder); keyword arguments override single fields.
     A new width drops a given peak force in favour of the target amplitude a0."""
-    f0 = case.physical.frequency if case.physical is not None else 6000.0
+    f0 = case.physical.frequency if case.physical is not None else units.NOMINAL_FREQUENCY
     h = case.holder or Holder(mass_ratio=case_mod.HOLDER_MASS_RATIO, frequency_star=1.0,
                               decay_star=case.groups.eta, coupling=case_mod.HOLDER_COUPLING)
     p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=case_mod.PULSE_REPETITION_HZ / f0,
