@@ -83,7 +83,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         states = states[0]
         if not np.all(np.isfinite(states)):
             raise SimulationError(f"{case.name}: NaN/Inf in the holder run after step {done} (dt = {dt:g})")
-        run_mod._check_warnings(data, f"in {case.name} (holder) between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        run_mod.check_warnings(data, f"in {case.name} (holder) between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
         n_idx = done + 1 + np.arange(k)
         kept.extend(states[n_idx % stride == 0])
         state = states[-1].copy()

@@ -73,7 +73,7 @@ def lateral(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -> 
     return states[:, [base]] + out
 
 
-def _check_warnings(data: mujoco.MjData, where: str) -> None:
+def check_warnings(data: mujoco.MjData, where: str) -> None:
     for name in _WARNINGS:
         w = data.warning[getattr(mujoco.mjtWarning, name)]
         if w.number:
@@ -147,7 +147,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
         if not np.all(np.isfinite(states)):
             raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
                                   f"(dt = {dt:g}, N = {len(_layout(model)[1])}): the run diverged")
-        _check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
         n_idx = done + 1 + np.arange(k)
         ref = drive.references(case.base, timestep=dt, steps=n_idx, amplitude=amp)
         track = max(track, float(np.max(np.abs(states[:, base_i] - ref))) / amp)
@@ -318,7 +318,7 @@ def shear_force(case: Case, *, segments: int | None = None) -> dict:
     if tip == "spring":
         tr = trace(case, station=1.0, segments=segments)
         if p is not None:
-            return {"t_star": tr.t_star, "force": p.stiffness * p.amplitude * tr.w_star, "unit": "N", "meta": tr.meta}
+            return {"t_star": tr.t_star, "force": units.spring_force(case, tr.w_star), "unit": "N", "meta": tr.meta}
         return {"t_star": tr.t_star, "force": tr.w_star.copy(), "unit": "k_L a0", "meta": tr.meta}
     r, force = _simulate(case, stations=(0.5,), segments=segments, model=None, progress=None, linear=None,
                          reaction=True)
@@ -326,6 +326,6 @@ def shear_force(case: Case, *, segments: int | None = None) -> dict:
     scaled = force / (case.groups.lam * r.meta["model_amplitude"])
     meta = {**r.meta, "onset": case.base.onset}
     if p is not None:
-        return {"t_star": r.t_star, "force": p.bending_stiffness * p.amplitude / p.length**3 * scaled, "unit": "N",
+        return {"t_star": r.t_star, "force": units.tip_reaction(case, scaled), "unit": "N",
                 "meta": meta}
     return {"t_star": r.t_star, "force": scaled, "unit": "EI a0/L^3", "meta": meta}

@@ -153,7 +153,7 @@ def test_instability_is_a_simulation_error_not_garbage(tmp_path, monkeypatch):
 
 # ------------------------------------------------------------------------------ paper traces
 # Default fidelity (N = 16, calibrated, true amplitude): docs/MUJOCO.md section 6 measured e_max
-# 0.26 / 0.77-0.85 / 0.05 / 0.25 / 0.13 / 0.68 %; bounds ~1.5x that (the issue's limit is 2 %).
+# 0.26 / 0.80 / 0.05 / 0.20 / 0.16 / 0.40 % (section 6.0); bounds 1.5-2.5x that (the issue's limit is 2 %).
 PAPER = [
     ("fig4_empty", 0.005),
     ("fig4_mercury", 0.013),
@@ -175,7 +175,7 @@ def test_paper_case_tracks_the_analytic_trace(name, bound):
 
 @pytest.mark.parametrize("name", ["fig4_mercury", "fig6_mercury"])
 def test_high_fidelity_meets_half_a_percent(name):
-    # high = N 32 + linear kinematics: measured 0.04-0.05 % (fig4_mercury), 0.27 % (fig6_mercury)
+    # high = N 32 + linear kinematics: measured 0.05 % (fig4_mercury), 0.07 % (fig6_mercury)
     c = case.load(name)
     tr = run.trace(c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity="high")))
     assert tr.meta["kinematics"] == "linear" and tr.meta["segments"] == pipette.SEGMENTS["high"]
@@ -245,7 +245,7 @@ def test_pinned_shear_force_matches_the_analytic_reaction():
     peak = np.abs(ref["force"]).max()
     assert ref["meta"]["series_change_half_modes"] < 1e-3  # the reference itself has converged
     # Tolerance 2 % of the peak: the pinned chain matches frequencies, not the reaction's modal
-    # weights; measured 0.89 % at N = 16 and 0.36 % at N = 32 (converging), sign and phase included.
+    # weights; measured 0.89 % at N = 16 (a scaled twin: 0.36 % at N = 32), sign and phase included.
     assert np.abs(got["force"] - ref["force"]).max() < 0.02 * peak
     # scaled units: the same groups without SI data give the force in EI a0 / L^3, the N values
     # divided by EI a0 / L^3 (same model: the nominal a0/L of group-only cases is fig5's 12 um / 1.1 mm)
