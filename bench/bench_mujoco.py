@@ -27,7 +27,7 @@ from icsi_pipette.models.case import MujocoSettings
 from icsi_pipette.sim import run as sim_run
 
 SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
-SCAN_SEGMENTS = (10, 16, 24, 32, 48, 64, 80)
+SCAN_SEGMENTS = (6, 8, 10, 16, 24, 32, 48, 64, 80)
 VARIANTS = ("plain", "calibrated")
 LINEAR_SEGMENTS = (16, 24, 32)  # the calibrated chain with linear kinematics (`high` fidelity's), full scan
 TARGETS = (0.02, 0.005)

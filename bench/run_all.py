@@ -268,7 +268,7 @@ def _peer_ladder(quick: bool) -> tuple[list, tuple[str, ...]]:
     if quick:
         return [R("flexcomp", "staggered Euler", 20, fc(20), {"integrator": "Euler"}),
                 R("elastica", "staggered", 10, el(10))], ("fig5_mercury",)
-    runs = [R("flexcomp", "staggered Euler", n, fc(n), {"integrator": "Euler"}) for n in (10, 20, 40, 80)]
+    runs = [R("flexcomp", "staggered Euler", n, fc(n), {"integrator": "Euler"}) for n in (5, 10, 20, 40, 80)]
     runs += [R("flexcomp", "staggered Euler", 120, fc(120), {"integrator": "Euler"}, only=("fig4_mercury",))]
     # PyElastica: ~10-25 s a run at any N (thickness-shear dt limit); the rungs that decided
     # docs/PEERS.md's frontier.

@@ -15,8 +15,9 @@ m h^2/12: the in-engine drag stays exactly c x mass) and solves for the N hinge 
 - for a spring tip, the static tip gain H(0) equals the beam's (else the quasi-static compliance and
   with it every P_n drifts), and
 - the N - m (- 1) directions these equations leave free fit the matched modes' tip participations
-  (least squares on the constraint manifold): without it the solution drifts with dt (fig6_empty at
-  N = 16: 0.13 % at the automatic dt, 1.04 % at dt/4; docs/CALIBRATION.md),
+  (least squares on the constraint manifold, weights `fit_weight`: the larger of the ringing after
+  the impulsive start and the forced response at the drive): without it the solution drifts with dt
+  (fig6_empty at N = 16: 0.13 % at the automatic dt, 1.04 % at dt/4; docs/CALIBRATION.md),
 
 where "the beam's" frequencies are pre-warped for MuJoCo's semi-implicit Euler at the given dt: with
 the explicit, mass-proportional drag kappa_m the discrete modal map has the characteristic polynomial
@@ -46,7 +47,9 @@ from icsi_pipette.models.case import Groups
 METHODS = ("spectrum", "plain")
 FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
 MATCH_FRACTION = {"free": 0.75, "spring": 0.7, "pinned": 0.7}  # m = floor(f N) matched: measured optimum (docs/CALIBRATION.md)
-FIDELITY = {"default": 12, "high": 24}  # segments meeting e_max <= 2 % / 0.5 % (docs/CALIBRATION.md)
+# Stiff tip spring: N >= 16 (phi / 400)^0.4, rounded up to a multiple of 4, at most 64 (e_max <= 2 % on
+# the replica for phi 400 to 1e4; the m-mode floor itself is 7.8 % / 19 % at m = 11, phi 2750 / 7244)
+STIFF_SPRING = {"phi": 400.0, "segments": 16, "power": 0.4, "step": 4, "max": 64}
 _U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
 
 
@@ -376,8 +379,8 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
     manifold (Gauss-Newton steps from the KKT system of the linearised problem, each projected back
     onto the constraints by _newton and accepted only if the objective decreases): the frequencies
     and the static gain stay exact, so the result is never worse than the minimum-norm start in the
-    objective. The weight is the ringing amplitude per unit P_n after the impulsive start,
-    b'(0+) / omega_n (relative to mode 1)."""
+    objective. weight: fit_weight (ringing after the impulsive start, or the forced response at the
+    drive under heavy drag, relative to mode 1)."""
     n = len(h)
     base = linear_chain(g, h, np.zeros(n))
     x0 = np.log(plain_stiffness(g, h))
@@ -413,6 +416,22 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
         if done:
             break
     return np.exp(x)
+
+
+def fit_weight(omega: np.ndarray, kappa: float) -> np.ndarray:
+    """Weights (m,) of the participation fit: how much of the tip trace an error in P_n moves.
+
+    With the static gain held (sum of all P_n errors = 0) the tip error is
+    sum_n dP_n (G_n - 1) b, G_n = omega_n^2 / (mu + omega_n^2), mu = s^2 + kappa s. Two parts:
+    the ringing after the impulsive start, amplitude ~ b'(0+) / omega_n per unit P_n (relative to
+    mode 1: omega_1 / omega_n), and the forced response at the drive, |G_n - 1| = |mu / (mu + omega_n^2)|
+    at s = 2 pi i (the base's period is the time unit), relative to mode 1. Light damping: the first
+    is the larger for every mode (the paper cases' weights are omega_1 / omega_n exactly); heavy damping
+    (kappa >> omega_1) makes the modes below ~ sqrt(2 pi kappa) all quasi-static-driven alike."""
+    omega = np.asarray(omega, float)
+    mu = -(2.0 * math.pi) ** 2 + 2j * math.pi * kappa
+    forced = np.abs(mu / (mu + omega**2))
+    return np.maximum(omega[0] / omega, forced / forced[0])
 
 
 @functools.lru_cache(maxsize=128)
@@ -481,7 +500,7 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         if err <= tolerance and np.all(np.isfinite(k)):
             if robust and groups.tip != "pinned" and m < n:
                 k = _fit_participation(groups, h, k, target, g_static if want_static else None, beam_p[:m],
-                                       omega_beam[0] / omega_beam)
+                                       fit_weight(omega_beam, groups.kappa))
             break
         notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
         m -= 1
@@ -507,6 +526,23 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         model_omega=om_chain[:m], participation_beam=np.asarray(p_beam), participation_chain=p_chain[:m],
         static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err, method=method,
         notes="; ".join(notes))
+
+
+def stiff_spring_segments(groups: Groups) -> int:
+    """The fewest segments for e_max <= 2 % with a spring tip of stiffness phi (0 if no raise needed).
+
+    For phi >> 3 the tip barely moves (peak w* ~ 0.03 at phi 2750) and its trace is the pinned
+    reaction / phi: the modes up to k_n^3 ~ phi have P_n ~ H(0) ~ 3 / phi, above it P_n returns to the
+    free tip's ~ 4 / k_n, so the ringing of the unmatched modes (absolute size as for a free tip) is
+    large against the small peak. Only more matched modes help: the exact first m modes plus the static
+    remainder miss by 7.8 % (phi 2750) and 19 % (phi 7244) at m = 11 (N = 16), 0.8 % / 1.9 % at m = 24.
+    Measured on the linear replica (fig6_mercury lam, zeta, kappa): N(phi) below keeps 1.0-1.7 %
+    for phi 400 to 1e4 (docs/CALIBRATION.md). Capped at STIFF_SPRING["max"] (cost ~ N^3)."""
+    st = STIFF_SPRING
+    if groups.tip != "spring" or groups.phi <= st["phi"]:
+        return 0
+    n = st["segments"] * (groups.phi / st["phi"]) ** st["power"]
+    return int(min(st["max"], st["step"] * math.ceil(n / st["step"])))
 
 
 # ------------------------------------------------------------------------------ linear replica

@@ -151,10 +151,21 @@ def stable_limit(omega_max: float, damping: float) -> float:
 
 
 def segments_for(case: Case, segments: int | None = None) -> int:
-    n = segments if segments is not None else (case.mujoco.segments or SEGMENTS[case.mujoco.fidelity])
+    """N: `segments`, else the case's mujoco.segments, else the fidelity's, raised for a stiff tip
+    spring (calibration.stiff_spring_segments: the tip trace needs more matched modes)."""
+    n = segments if segments is not None else (case.mujoco.segments or _auto_segments(case))
     if n < 2:
         raise CaseError(f"{case.source or case.name}: mujoco.segments: {n} is out of range (accepted: 2 to 2000)")
     return int(n)
+
+
+def _auto_segments(case: Case) -> int:
+    n = SEGMENTS[case.mujoco.fidelity]
+    try:
+        from icsi_pipette.models import calibration as spectral
+    except ImportError:
+        return n
+    return max(n, spectral.stiff_spring_segments(case.groups))
 
 
 def output_interval(case: Case) -> float:
@@ -223,6 +234,9 @@ def design(case: Case, *, segments: int | None = None) -> Design:
         if case.mujoco.timestep_star is not None or dt <= STABILITY_MARGIN * limit * (1 + 1e-9):
             break
         dt = out / math.ceil(out / (STABILITY_MARGIN * limit))
+    if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments:
+        cal = dataclasses.replace(cal, source=f"{cal.source} (N raised from {SEGMENTS[case.mujoco.fidelity]} "
+                                              f"to {n} for the stiff tip spring phi = {g.phi:.4g})")
     if dt >= limit:
         raise CaseError(f"{case.source or case.name}: mujoco.timestep_star: {dt:g} is above the stable limit "
                         f"{limit:.4g} of the N = {n} chain (omega_max = {omega_max:.4g}; accepted: < {limit:.4g}, "

@@ -207,3 +207,52 @@ def test_participation_jacobian_matches_finite_differences():
                     - cal.participation_jacobian(with_k(k - step), 6)[0]) / (2 * step[i])
     # central differences at a relative step 1e-4: O(1e-8) truncation, measured 2e-8 of max |dP|
     np.testing.assert_allclose(fd, dp, atol=1e-6 * np.abs(dp).max())
+
+
+# ------------------------------------------------------------------------------ stiff tip spring, heavy drag
+def _fig6_variant(**groups) -> case.Case:
+    cs = case.load("fig6_mercury").replace(physical=None)
+    return cs.replace(groups=dataclasses.replace(cs.groups, **groups))
+
+
+def test_stiff_tip_spring_raises_segments_and_meets_goal():
+    # k_L = 38 N/m (phi = 32.6 x 38 / 0.45 = 2753): the tip barely moves (peak w* 0.033) and its
+    # trace is the pinned reaction / phi, carried by many modes (P_n ~ H(0) up to k_n^3 ~ phi): the
+    # exact first 11 modes plus the static remainder already miss by 7.8 %, so N = 16 (m = 11) cannot
+    # do (measured 6.8 %). The automatic N = 36 (m = 25): measured 1.16 % replica and MuJoCo; the
+    # tolerance is the 2 % goal of the default fidelity.
+    from icsi_pipette.compare import analytic
+    from icsi_pipette.models import pipette
+
+    cs = _fig6_variant(phi=32.6 * 38 / 0.45)
+    n = pipette.segments_for(cs)
+    assert n == cal.stiff_spring_segments(cs.groups) == 36
+    assert pipette.segments_for(case.load("fig6_mercury")) == pipette.SEGMENTS["default"]  # phi 33: unchanged
+    ref = analytic.trace(cs)
+    e_auto = _replica_error_n(cs, ref, n)
+    assert e_auto < 0.02, e_auto
+    assert _replica_error_n(cs, ref, 16) > 0.05  # the defect this pins (measured 6.8 %)
+
+
+def test_heavy_drag_participation_weights():
+    # kappa x 40 (223): modes 1-3 overdamped, the tip quasi-statically driven; with the static gain held
+    # the tip error is sum dP_n (G_n - 1) b, and |G_n - 1| at the drive is ~1 for modes 1-3 while the
+    # ringing weight omega_1 / omega_n alone gave modes 2, 3 only 0.41, 0.16 (measured 2.7 % at N = 16).
+    # With the forced-response weight: measured 1.25 % (MuJoCo 1.28 %); tolerance the 2 % goal.
+    from icsi_pipette.compare import analytic
+
+    g6 = _groups("fig6_mercury")
+    om = cal.beam_modes(g6, 11)[0]
+    np.testing.assert_array_equal(cal.fit_weight(om, g6.kappa), om[0] / om)  # light drag: ringing weight only
+    cs = _fig6_variant(kappa=40 * g6.kappa)
+    w = cal.fit_weight(cal.beam_modes(cs.groups, 11)[0], cs.groups.kappa)
+    assert w[1] > 0.9 and w[2] > 0.5
+    assert _replica_error_n(cs, analytic.trace(cs), 16) < 0.02
+
+
+def _replica_error_n(cs, ref, n: int) -> float:
+    from icsi_pipette.models import pipette
+
+    c = cal.calibrate(cs.groups, n, pipette.design(cs, segments=n).timestep)
+    tip = cal.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    return float(np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max())
