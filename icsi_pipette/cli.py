@@ -23,6 +23,13 @@ MODES = {
     "numeric": "icsi_pipette.compare.numeric:modes",
     "mujoco": "icsi_pipette.sim.run:modes",
 }
+# variant -> "module:function" for `study` (docs/VARIANTS.md): run(out_dir, quick=False) -> summary dict
+STUDIES = {
+    "partial-fill": "icsi_pipette.compare.study_profile:partial_fill",
+    "taper": "icsi_pipette.compare.study_profile:taper",
+    "nonlinear-drag": "icsi_pipette.compare.study_drag:run",
+    "tilt": "icsi_pipette.compare.study_tilt:run",
+}
 # the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep)
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -171,6 +178,15 @@ def cmd_holder_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    import pathlib
+
+    out = pathlib.Path(args.out or f"out/study_{args.variant}")
+    summary = load_target(STUDIES[args.variant])(out, quick=args.quick)
+    print(json.dumps(summary, indent=2, default=float))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -240,6 +256,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="out/holder", help="folder for holder_*.png (default out/holder)")
     s.add_argument("--summary", help="JSON summary path (default OUT/holder_summary.json)")
     s.set_defaults(func=cmd_holder_study)
+
+    s = sub.add_parser("study", help="a variant beyond the paper against its baseline: figure and JSON summary")
+    s.add_argument("variant", choices=sorted(STUDIES))
+    s.add_argument("--out", help="output folder (default out/study_<variant>)")
+    s.add_argument("--quick", action="store_true", help="coarser grids (what the tests run)")
+    s.set_defaults(func=cmd_study)
     return p
 
 
