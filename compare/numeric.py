@@ -25,6 +25,12 @@ matrix exponentials on the output grid:
   FORCING_DEGREE on each sub-step (interpolated at Chebyshev points).
 Nothing here uses eigenfunctions of the continuous problem, its static shape or a Duhamel
 integral (compare/analytic.py does).
+
+A profiled section (Case.profile: tapered tip, partial fill column; docs/variants/profile.md) makes
+the coefficients functions of x: (lam e w'')'' + zeta w'' + m w_tt + kappa g w_t = 0. Bending, mass
+and drag are then int e N'' N'', int m N N and int g N N by Gauss quadrature, on elements with a
+node at the column end (the coefficients are polynomials inside each element), and the damping
+matrix C = kappa int g N N enters the first-order system and the base forcing -m0 b'' - c0 b' - k0 b.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
-from icsi_pipette.models.case import Case, Groups
+from icsi_pipette.models.case import Case, Groups, Profile
 from icsi_pipette.trace import Mode, Trace
 
 DEFAULT_ELEMENTS = 6  # with DEFAULT_DEGREE: fig4_mercury tip trace within ~1.2e-5 of the peak (docs/NUMERIC.md)
@@ -102,7 +108,9 @@ class Discretisation:
     Full DOF vector (nd,): nodal (w, w') for nodes 0..elements, then degree - 3 bubbles per element.
     mass, stiffness: (n, n) (stiffness non-symmetric when zeta != 0 with a spring tip);
     m0, k0: (n,) columns coupling the prescribed base displacement (full DOF 0) into the free rows;
-    free: (n,) indices of the free DOFs in the full vector.
+    free: (n,) indices of the free DOFs in the full vector. nodes: (elements + 1,) element ends.
+    drag, d0: int g N N (n, n) and its base column (n,) for a profiled section; None: drag = mass
+    (uniform beam, C = kappa M).
     """
 
     elements: int
@@ -112,6 +120,9 @@ class Discretisation:
     m0: np.ndarray
     k0: np.ndarray
     free: np.ndarray
+    nodes: np.ndarray | None = None
+    drag: np.ndarray | None = None
+    d0: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -127,16 +138,51 @@ class Discretisation:
         """Row r (n,) over the free DOFs and the base coefficient r0: w(x) = r0 b + r @ q."""
         if not 0.0 <= x <= 1.0:
             raise CaseError(f"station {x:g}: out of range (accepted: 0 <= x* <= 1)")
-        h = 1.0 / self.elements
-        e = min(int(x / h), self.elements - 1)
-        xi = 2 * (x - e * h) / h - 1
+        if self.nodes is None:
+            h = 1.0 / self.elements
+            e = min(int(x / h), self.elements - 1)
+            xi = 2 * (x - e * h) / h - 1
+        else:
+            e = int(np.clip(np.searchsorted(self.nodes, x, side="right") - 1, 0, self.elements - 1))
+            h = float(self.nodes[e + 1] - self.nodes[e])
+            xi = 2 * (x - self.nodes[e]) / h - 1
         full = np.zeros(self.size)
         full[self.dofs(e)] = shape_functions(np.array([xi]), h, self.degree)[0][:, 0]
         return full[self.free], float(full[0])
 
 
-def assemble(groups: Groups, elements: int, degree: int = 3) -> Discretisation:
-    """Assemble K = lam Kb - zeta Kg + tip terms, and M, on `elements` uniform elements of `degree`."""
+def profile_nodes(profile: Profile, elements: int) -> np.ndarray:
+    """Element ends (E + 1,): uniform, except that the column end x_f (where m(x) jumps) is a node:
+    round(E x_f) elements (at least 1) on [0, x_f], the rest (at least 1) on [x_f, 1]."""
+    if not profile.breaks:
+        return np.linspace(0.0, 1.0, elements + 1)
+    xf = profile.breaks[0]
+    n1 = min(max(1, round(elements * xf)), elements - 1)
+    return np.concatenate([np.linspace(0.0, xf, n1 + 1), np.linspace(xf, 1.0, elements - n1 + 1)[1:]])
+
+
+def weighted_element_matrices(a: float, b: float, degree: int, profile: Profile
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(int m N N, int g N N, int e N'' N'', int N' N') over the element [a, b]. e is a quartic and m
+    a quadratic inside an element (a node sits at the column end), so degree + 3 Gauss points
+    integrate every product exactly (degree <= 2 degree + 2)."""
+    h = b - a
+    xg, wg = _gauss(degree + 3)
+    n, dn, ddn = shape_functions(xg, h, degree)
+    x = a + h * (xg + 1) / 2  # interior points: m's jump at a node x_f is never sampled
+    wx = wg * h / 2
+
+    def gram(f: np.ndarray, w: np.ndarray) -> np.ndarray:
+        g = (f * (wx * w)) @ f.T
+        return 0.5 * (g + g.T)
+
+    one = np.ones_like(x)
+    return gram(n, profile.m(x)), gram(n, profile.g(x)), gram(ddn, profile.e(x)), gram(dn, one)
+
+
+def assemble(groups: Groups, elements: int, degree: int = 3, profile: Profile | None = None) -> Discretisation:
+    """Assemble K = lam Kb - zeta Kg + tip terms, and M, on `elements` uniform elements of `degree`
+    (profile: coefficient-weighted matrices on `profile_nodes`, and the drag matrix)."""
     if not isinstance(elements, (int, np.integer)) or elements < 2:
         raise CaseError(f"elements {elements!r}: must be a whole number >= 2")
     if not isinstance(degree, (int, np.integer)) or not 3 <= degree <= 60:
@@ -144,12 +190,19 @@ def assemble(groups: Groups, elements: int, degree: int = 3) -> Discretisation:
     lam, zeta, phi, tip = groups.lam, groups.zeta, groups.phi, groups.tip
     d0 = Discretisation(int(elements), int(degree), *(None,) * 5)
     nd = d0.size
-    me, kbe, kge = element_matrices(1.0 / elements, degree)
-    ke = lam * kbe - zeta * kge
     m = np.zeros((nd, nd))
     k = np.zeros((nd, nd))
+    c = np.zeros((nd, nd)) if profile is not None else None
+    nodes = profile_nodes(profile, int(elements)) if profile is not None else None
+    if profile is None:
+        me, kbe, kge = element_matrices(1.0 / elements, degree)
+        ke = lam * kbe - zeta * kge
     for e in range(elements):
         ix = np.ix_(d0.dofs(e), d0.dofs(e))
+        if profile is not None:
+            me, ce, kbe, kge = weighted_element_matrices(nodes[e], nodes[e + 1], degree, profile)
+            ke = lam * kbe - zeta * kge
+            c[ix] += ce
         m[ix] += me
         k[ix] += ke
     tw, tr = 2 * elements, 2 * elements + 1  # tip displacement and rotation DOFs
@@ -159,8 +212,9 @@ def assemble(groups: Groups, elements: int, degree: int = 3) -> Discretisation:
         k[tw, tr] += zeta  # follower load: + zeta w'(1) v(1) (drops out when v(1) = 0, pinned)
     fixed = {0, 1} | ({tw} if tip == "pinned" else set())
     free = np.array([i for i in range(nd) if i not in fixed])
+    drag = {} if c is None else {"drag": c[np.ix_(free, free)], "d0": c[free, 0].copy()}
     return dataclasses.replace(d0, mass=m[np.ix_(free, free)], stiffness=k[np.ix_(free, free)],
-                               m0=m[free, 0].copy(), k0=k[free, 0].copy(), free=free)
+                               m0=m[free, 0].copy(), k0=k[free, 0].copy(), free=free, nodes=nodes, **drag)
 
 
 # ------------------------------------------------------------------------------ modes
@@ -204,10 +258,10 @@ def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: i
     if count < 1:
         raise CaseError(f"count {count}: must be >= 1")
     ne, p = _resolution(elements, degree)
-    d = assemble(case.groups, ne, p)
+    d = assemble(case.groups, ne, p, case.profile)
     while len(d.free) < 3 * count:  # keep the count-th mode well inside the resolved spectrum
         ne *= 2
-        d = assemble(case.groups, ne, p)
+        d = assemble(case.groups, ne, p, case.profile)
     w2 = _eig(d)
     _check_spectrum(w2, case.groups, count)
     om = np.sqrt(w2[:count].real)
@@ -228,12 +282,15 @@ class _FirstOrder:
     M = L L^T, R^T R = sym(K) (+ a shift if indefinite): the undamped, load-free A is then skew
     (e^{A dt} orthogonal), which keeps expm accurate for the stiff high-order elements.
     a: (2n, 2n); u1, u2: (2n,); r: (n, n) the upper factor R (q = R^-1 y[:n]).
+    u3: (2n,) for a drag matrix that is not kappa M (profiled section): then the inputs are
+    u1 b'' + u3 b' + u2 b; None: u1 (b'' + kappa b') + u2 b.
     """
 
     a: np.ndarray
     u1: np.ndarray
     u2: np.ndarray
     r: np.ndarray
+    u3: np.ndarray | None = None
 
 
 def _first_order(d: Discretisation, kappa: float) -> _FirstOrder:
@@ -251,23 +308,33 @@ def _first_order(d: Discretisation, kappa: float) -> _FirstOrder:
     a = np.zeros((2 * n, 2 * n))
     a[:n, n:] = g
     a[n:, :n] = -sla.solve_triangular(ll, kr, lower=True)
-    a[n:, n:] = -kappa * np.eye(n)
     u1 = np.concatenate([np.zeros(n), -sla.solve_triangular(ll, d.m0, lower=True)])
     u2 = np.concatenate([np.zeros(n), -sla.solve_triangular(ll, d.k0, lower=True)])
-    return _FirstOrder(a=a, u1=u1, u2=u2, r=r)
+    if d.drag is None:
+        a[n:, n:] = -kappa * np.eye(n)
+        return _FirstOrder(a=a, u1=u1, u2=u2, r=r)
+    # L^-1 C L^-T with C = kappa int g N N
+    lc = sla.solve_triangular(ll, kappa * d.drag, lower=True)
+    a[n:, n:] = -sla.solve_triangular(ll, lc.T, lower=True).T
+    u3 = np.concatenate([np.zeros(n), -sla.solve_triangular(ll, kappa * d.d0, lower=True)])
+    return _FirstOrder(a=a, u1=u1, u2=u2, r=r, u3=u3)
 
 
-def _check_stable(d: Discretisation, groups: Groups) -> None:
-    """Raise unless every solution decays or oscillates: roots s = -kappa/2 + sqrt(kappa^2/4 - omega^2)."""
+def _check_stable(d: Discretisation, groups: Groups, fo: _FirstOrder | None = None) -> None:
+    """Raise unless every solution decays or oscillates: roots s = -kappa/2 + sqrt(kappa^2/4 - omega^2)
+    (a drag matrix that is not kappa M: the eigenvalues of the first-order matrix fo.a)."""
     if np.array_equal(d.stiffness, d.stiffness.T):
-        try:  # symmetric K: stable iff positive definite (kappa >= 0)
+        try:  # symmetric K: stable iff positive definite (kappa >= 0, C positive semi-definite)
             np.linalg.cholesky(d.stiffness)
             return
         except np.linalg.LinAlgError:
             pass
-    w2 = _eig(d)
     k = groups.kappa
-    growth = float(np.max((-k / 2 + np.sqrt(k * k / 4 - w2.astype(complex))).real))
+    if d.drag is not None and fo is not None:
+        growth = float(np.max(np.linalg.eigvals(fo.a).real))
+    else:
+        w2 = _eig(d)
+        growth = float(np.max((-k / 2 + np.sqrt(k * k / 4 - w2.astype(complex))).real))
     if growth > 1e-7 * max(1.0, k):
         raise SimulationError(f"zeta = {groups.zeta:g}: the pipette is dynamically unstable (flutter or buckling, "
                               f"growth rate {growth:.3g} per unit t*); accepted: a smaller zeta")
@@ -286,8 +353,12 @@ def _step_exact_sine(fo: _FirstOrder, kappa: float, eta: float, t: np.ndarray, v
     f_s = (eta**2 - w**2) - kappa * eta
     aug = np.zeros((n2 + 2, n2 + 2))
     aug[:n2, :n2] = fo.a
-    aug[:n2, n2] = f_c * fo.u1
-    aug[:n2, n2 + 1] = f_s * fo.u1 + fo.u2
+    if fo.u3 is None:
+        aug[:n2, n2] = f_c * fo.u1
+        aug[:n2, n2 + 1] = f_s * fo.u1 + fo.u2
+    else:  # b'' -> u1, b' -> u3 separately (C is not kappa M)
+        aug[:n2, n2] = -2 * eta * w * fo.u1 + w * fo.u3
+        aug[:n2, n2 + 1] = (eta**2 - w**2) * fo.u1 - eta * fo.u3 + fo.u2
     aug[n2:, n2:] = [[-eta, -w], [w, -eta]]
     e = sla.expm(aug * (t[1] - t[0]))
     x0 = np.zeros(n2 + 2)
@@ -374,7 +445,7 @@ def _step_general(fo: _FirstOrder, kappa: float, base, t: np.ndarray, kicks: lis
     Returns (S, P) = out_rows (P, 2n) applied to y on the uniform grid t (S,).
     """
     n2 = fo.a.shape[0]
-    inputs = np.stack([fo.u1, fo.u2], axis=1)
+    inputs = np.stack([fo.u1, fo.u2] + ([] if fo.u3 is None else [fo.u3]), axis=1)
     tau = (t[1] - t[0]) / substeps
     e, q = _propagators(fo.a, inputs, tau, degree)
     th, _ = _cheb(degree)
@@ -382,6 +453,8 @@ def _step_general(fo: _FirstOrder, kappa: float, base, t: np.ndarray, kicks: lis
 
     def samples(t0: np.ndarray, length: float) -> np.ndarray:
         ts = t0[:, None] + length * th[None, :]
+        if fo.u3 is not None:
+            return np.concatenate([base.acceleration(ts), base(ts), base.velocity(ts)], axis=1)
         s1 = base.acceleration(ts) + kappa * base.velocity(ts)
         return np.concatenate([s1, base(ts)], axis=1)  # (steps, 2 (p+1)) input-major
 
@@ -430,10 +503,10 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
     """
     t_wall = time.perf_counter()
     ne, p = _resolution(elements, degree)
-    d = assemble(case.groups, ne, p)
+    d = assemble(case.groups, ne, p, case.profile)
     g, base, t = case.groups, case.base, case.time_grid()
     fo = _first_order(d, g.kappa)
-    _check_stable(d, g)
+    _check_stable(d, g, fo)
     n = d.mass.shape[0]
     rows, r0 = zip(*(d.row(float(xi)) for xi in np.atleast_1d(x)))
     rows = np.stack(rows)
@@ -464,6 +537,8 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
             "space_error": "unresolved mode tail of the impulsive start; default resolution: ~1.2e-5 of the peak "
                            "on fig4_mercury, ~1.6e-4 on the tanh steps (docs/NUMERIC.md)",
             "wall_time_s": time.perf_counter() - t_wall}
+    if case.profile is not None:
+        meta["profile"] = case.profile.as_dict()
     return w, meta
 
 

@@ -209,6 +209,66 @@ class Physical:
 
 
 @dataclasses.dataclass(frozen=True)
+class Profile:
+    """Non-uniform section along the tip (variant "profile", docs/variants/profile.md).
+
+    Diameters vary linearly from the shoulder (x* = 0) to the free end (x* = 1); the fill occupies
+    x* in [0, column], the rest holds `remainder_ratio` (0: nothing, as "empty"). Lengths are in
+    units of the shoulder's outer diameter, densities in units of the glass's. The groups stay
+    those of the shoulder section: e(x) = EI(x)/EI(0), m(x) = rhoA(x)/rhoA(0), g(x) = c(x)/c(0).
+    c is kept uniform, g = 1: the paper's c is an empirical per-length constant and the Stokes drag
+    of a slender cylinder depends on its diameter only logarithmically.
+    """
+
+    shoulder_inner: float  # Di(0)/Do(0)
+    tip_outer: float  # Do(1)/Do(0)
+    tip_inner: float  # Di(1)/Do(0)
+    column: float  # x_f = L_f / L in (0, 1]
+    fill_ratio: float  # rho_fill / rho_glass
+    remainder_ratio: float = 0.0  # rho beyond the column / rho_glass
+
+    def outer(self, x):
+        return 1.0 + (self.tip_outer - 1.0) * np.asarray(x, dtype=float)
+
+    def inner(self, x):
+        return self.shoulder_inner + (self.tip_inner - self.shoulder_inner) * np.asarray(x, dtype=float)
+
+    def e(self, x):
+        """EI(x)/EI(0) (a quartic in x)."""
+        do, di = self.outer(x), self.inner(x)
+        return (do**4 - di**4) / (1.0 - self.shoulder_inner**4)
+
+    def m(self, x):
+        """rhoA(x)/rhoA(0) (quadratic on each side of the column end)."""
+        x = np.asarray(x, dtype=float)
+        do, di = self.outer(x), self.inner(x)
+        rho = np.where(x <= self.column, self.fill_ratio, self.remainder_ratio)
+        return (do**2 - di**2 + rho * di**2) / (1.0 - self.shoulder_inner**2 + self.fill_ratio * self.shoulder_inner**2)
+
+    def g(self, x):
+        """c(x)/c(0) = 1 (uniform drag, see the class docstring)."""
+        return np.ones_like(np.asarray(x, dtype=float))
+
+    @property
+    def breaks(self) -> tuple[float, ...]:
+        """Interior points where m(x) jumps (the column end): FE nodes and chain joints go there."""
+        return (self.column,) if self.column < 1.0 and self.fill_ratio != self.remainder_ratio else ()
+
+    def as_dict(self) -> dict[str, float]:
+        return {"tip_outer_ratio": self.tip_outer, "tip_inner_ratio": self.tip_inner / self.shoulder_inner
+                if self.shoulder_inner else 0.0, "column_fraction": self.column,
+                "e_tip": float(self.e(1.0)), "m_tip": float(self.m(1.0)),
+                "mass_total": float(_integral(self.m, self.breaks)), "drag": "uniform c (g = 1)"}
+
+
+def _integral(f: Callable[[np.ndarray], np.ndarray], breaks: tuple[float, ...]) -> float:
+    """int_0^1 f for f polynomial of degree <= 7 between `breaks` (Gauss-Legendre, exact)."""
+    xg, wg = np.polynomial.legendre.leggauss(4)
+    edges = (0.0, *breaks, 1.0)
+    return float(sum(((b - a) / 2 * wg) @ f(a + (b - a) * (xg + 1) / 2) for a, b in zip(edges[:-1], edges[1:])))
+
+
+@dataclasses.dataclass(frozen=True)
 class MujocoSettings:
     """The [mujoco] table: discretisation of the MuJoCo chain (issue 3 gives the meaning)."""
 
@@ -231,6 +291,7 @@ class Case:
     source: str = ""
     holder: "Holder | None" = None  # [holder]: the holder's lateral mode (models/holder.py); None = prescribed base
     pulse: "Pulse | None" = None  # [pulse]: the piezo's axial pulse driving it (set whenever holder is)
+    profile: Profile | None = None  # tapered tip / partial fill column; None = the paper's uniform beam
 
     @property
     def is_physical(self) -> bool:
@@ -379,10 +440,11 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
         if extra:
             raise CaseError(f"{where}: [{extra[0]}]: give either [scaled] or the physical tables, not both")
         groups, base, physical = _read_scaled(data, where, base_dir)
+        profile = None
     else:
         if "pipette" not in data:
             raise CaseError(f"{where}: [pipette]: missing (or give the groups in [scaled])")
-        physical = _read_physical(data, where)
+        physical, profile = _read_physical(data, where)
         groups = physical.groups()
         base = _read_base_physical(data, physical, where, base_dir)
 
@@ -408,10 +470,10 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
         holder, pulse = _read_holder_pulse(data, groups, physical, where)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
                 mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
-                holder=holder, pulse=pulse)
+                holder=holder, pulse=pulse, profile=profile)
 
 
-def _read_physical(data: dict[str, Any], where: str) -> Physical:
+def _read_physical(data: dict[str, Any], where: str) -> tuple[Physical, Profile | None]:
     p = _Table("pipette", data["pipette"], where)
     length = p.number("length", required=True, lo=0.0, lo_open=True)
     do = p.number("outer_diameter", required=True, lo=0.0, lo_open=True)
@@ -422,6 +484,13 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
         raise CaseError(f"{where}: pipette.outer_diameter: {do:g} must be smaller than length {length:g} (a slender beam)")
     e_mod = p.number("youngs_modulus", required=True, lo=0.0, lo_open=True)
     rho_g = p.number("density", GLASS.density, lo=0.0, lo_open=True)
+    do_tip = p.number("tip_outer_diameter", None, lo=0.0, lo_open=True)
+    if do_tip is not None and do_tip >= length:
+        raise p._fail("tip_outer_diameter", f"{do_tip:g} must be smaller than length {length:g} (a slender beam)")
+    di_tip = p.number("tip_inner_diameter", None, lo=0.0)
+    if (do_tip is not None or di_tip is not None) and (di_tip if di_tip is not None else di) >= (do_tip or do):
+        raise p._fail("tip_inner_diameter", f"{di_tip if di_tip is not None else di:g} must be smaller than "
+                                            f"tip_outer_diameter {do_tip or do:g} (accepted: 0 <= Di_tip < Do_tip)")
     p.done()
 
     f = _Table("fill", data.get("fill", {}), where)
@@ -433,6 +502,11 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
         rho_f = f.number("density", FILLS[material].density, lo=0.0)
         src = FILLS[material].source if not f.has("density") else "overridden in case file"
         f.string("source")
+    for key in ("column_length", "remainder_density"):
+        if material == "empty" and f.has(key):
+            raise f._fail(key, "meaningless for material = empty (no fill column)")
+    l_f = f.number("column_length", None, lo=0.0, lo_open=True, hi=length)
+    rho_r = f.number("remainder_density", None, lo=0.0)
     f.done()
 
     m = _Table("medium", data.get("medium", {}), where)
@@ -469,11 +543,17 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
         raise CaseError(f"{where}: excitation.onset_time: missing (required for onset = smooth; accepted: > 0 s)")
     x.string("file")
     x.done()
+    profile = None
+    if any(v is not None for v in (do_tip, di_tip, l_f, rho_r)):
+        profile = Profile(shoulder_inner=di / do, tip_outer=(do_tip or do) / do,
+                          tip_inner=(di_tip if di_tip is not None else di) / do,
+                          column=1.0 if l_f is None else l_f / length, fill_ratio=rho_f / rho_g,
+                          remainder_ratio=(rho_r or 0.0) / rho_g)
     return Physical(length=length, outer_diameter=do, inner_diameter=di, youngs_modulus=e_mod,
                     glass_density=rho_g, fill_material=material, fill_density=rho_f, fill_source=src,
                     damping=c, contact=contact, stiffness=k if contact == "spring" else 0.0,
                     axial_force=t_ax or 0.0, membrane_viscosity=mu, amplitude=a0, frequency=f0,
-                    decay_rate=eps, step_rate=tau0 or 0.0, onset_time=t_on or 0.0)
+                    decay_rate=eps, step_rate=tau0 or 0.0, onset_time=t_on or 0.0), profile
 
 
 def indentation_force(t: _Table) -> float:
