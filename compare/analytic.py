@@ -355,8 +355,16 @@ def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
                          gamma_paper=gamma_paper, biorthogonality=float(np.max(np.abs(off), initial=0.0)))
 
 
+def _require_uniform(case: Case) -> None:
+    """The eigenfunctions here are the uniform beam's: a profiled section (Case.profile) is refused."""
+    if case.profile is not None:
+        raise PipetteError(f"analytic: {case.name} has a profiled section (tapered tip or partial fill column), "
+                           "not a uniform tip; use --method numeric")
+
+
 def modes(case: Case, *, count: int = 10) -> list[Mode]:
     """The first `count` natural modes: omega_n (rad per unit t*), damping ratio kappa/(2 omega_n)."""
+    _require_uniform(case)
     g = case.groups
     e = eigen(g, max(count, 1))
     return [Mode(n=i + 1, omega=float(w), damping_ratio=float(g.kappa / (2 * w))) for i, w in enumerate(e.omega[:count])]
@@ -563,6 +571,7 @@ def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_st
            time_method: str | None = None):
     """w(x_p, t_s) (S, P) and meta. count None: at least MIN_MODES, raised until the truncation
     estimate at ref_station is below TRUNCATION_TOL of the peak (at most MAX_MODES)."""
+    _require_uniform(case)
     g, base = case.groups, case.base
     t = case.time_grid()
     if t.size < 2:
@@ -654,6 +663,7 @@ def step_response(groups: Groups, x: np.ndarray, t: np.ndarray, *, count: int = 
 def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
     """Per mode n (count,): omega, omega/omega_1, and the amplitude max_t |gamma_n X_n(1) R_n(t)| of
     that mode's contribution to the tip trace (Figs. 3b-c, 4d-e; in units of a0)."""
+    _require_uniform(case)
     g = case.groups
     e = eigen(g, count)
     coeff = e.coefficients(projection)
@@ -684,6 +694,7 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     scaled cases in units of k_L a0 (spring) or EI a0/L^3 (pinned), named in "unit".
     Returns {"t_star" (S,), "force" (S,), "unit", "meta"}.
     """
+    _require_uniform(case)
     g, p = case.groups, case.physical
     t = case.time_grid()
     if g.tip == "free":

@@ -151,16 +151,6 @@ class Discretisation:
         return full[self.free], float(full[0])
 
 
-def profile_nodes(profile: Profile, elements: int) -> np.ndarray:
-    """Element ends (E + 1,): uniform, except that the column end x_f (where m(x) jumps) is a node:
-    round(E x_f) elements (at least 1) on [0, x_f], the rest (at least 1) on [x_f, 1]."""
-    if not profile.breaks:
-        return np.linspace(0.0, 1.0, elements + 1)
-    xf = profile.breaks[0]
-    n1 = min(max(1, round(elements * xf)), elements - 1)
-    return np.concatenate([np.linspace(0.0, xf, n1 + 1), np.linspace(xf, 1.0, elements - n1 + 1)[1:]])
-
-
 def weighted_element_matrices(a: float, b: float, degree: int, profile: Profile
                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(int m N N, int g N N, int e N'' N'', int N' N') over the element [a, b]. e is a quartic and m
@@ -182,7 +172,7 @@ def weighted_element_matrices(a: float, b: float, degree: int, profile: Profile
 
 def assemble(groups: Groups, elements: int, degree: int = 3, profile: Profile | None = None) -> Discretisation:
     """Assemble K = lam Kb - zeta Kg + tip terms, and M, on `elements` uniform elements of `degree`
-    (profile: coefficient-weighted matrices on `profile_nodes`, and the drag matrix)."""
+    (profile: coefficient-weighted matrices on `Profile.nodes`, and the drag matrix)."""
     if not isinstance(elements, (int, np.integer)) or elements < 2:
         raise CaseError(f"elements {elements!r}: must be a whole number >= 2")
     if not isinstance(degree, (int, np.integer)) or not 3 <= degree <= 60:
@@ -193,7 +183,7 @@ def assemble(groups: Groups, elements: int, degree: int = 3, profile: Profile | 
     m = np.zeros((nd, nd))
     k = np.zeros((nd, nd))
     c = np.zeros((nd, nd)) if profile is not None else None
-    nodes = profile_nodes(profile, int(elements)) if profile is not None else None
+    nodes = profile.nodes(int(elements)) if profile is not None else None
     if profile is None:
         me, kbe, kge = element_matrices(1.0 / elements, degree)
         ke = lam * kbe - zeta * kge

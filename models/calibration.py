@@ -42,7 +42,7 @@ import scipy.linalg as sla
 from scipy.optimize import brentq
 
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models.case import Groups
+from icsi_pipette.models.case import Groups, Profile
 
 METHODS = ("spectrum", "plain")
 FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
@@ -526,6 +526,39 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         model_omega=om_chain[:m], participation_beam=np.asarray(p_beam), participation_chain=p_chain[:m],
         static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err, method=method,
         notes="; ".join(notes))
+
+
+# ------------------------------------------------------------------------------ profiled section
+def profiled_rods(profile: Profile, segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rigid segments of a profiled beam (docs/variants/profile.md): ends at Profile.nodes (a joint at
+    the column end), and per segment the exact mass int m, COM (from its proximal end) and lateral
+    inertia about the COM int m (x - x_c)^2 (m is quadratic between the ends: 3 Gauss points are exact).
+    Returns (length, mass, com, inertia), each (N,)."""
+    x = profile.nodes(segments)
+    xg, wg = np.polynomial.legendre.leggauss(3)
+    a, b = x[:-1, None], x[1:, None]
+    xq = a + (b - a) * (xg + 1) / 2
+    wq = (b - a) / 2 * wg * profile.m(xq)
+    mass = wq.sum(axis=1)
+    xc = (wq * xq).sum(axis=1) / mass
+    inertia = (wq * (xq - xc[:, None]) ** 2).sum(axis=1)
+    return np.diff(x), mass, xc - x[:-1], inertia
+
+
+def profiled_stiffness(g: Groups, profile: Profile, length: np.ndarray) -> np.ndarray:
+    """Hinge stiffness from the flexibility of the span each hinge stands for: k_i = 1 / int dx / (lam e)
+    between the midpoints of segments i - 1 and i, the clamp over [0, h_0 / 2] (lam / h and 2 lam / h
+    for a uniform beam, the plain chain's O(N^-2) choice). 1/e is smooth: 8 Gauss points per half span."""
+    s = np.concatenate([[0.0], np.cumsum(length)])
+    mid = (s[:-1] + s[1:]) / 2
+    lo = np.concatenate([[0.0], mid[:-1]])
+    xg, wg = np.polynomial.legendre.leggauss(8)
+
+    def flex(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        xq = a[:, None] + (b - a)[:, None] * (xg + 1) / 2
+        return ((b - a)[:, None] / 2 * wg / (g.lam * profile.e(xq))).sum(axis=1)
+
+    return 1.0 / (flex(lo, s[:-1]) + flex(s[:-1], mid))
 
 
 def stiff_spring_segments(groups: Groups) -> int:

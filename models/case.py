@@ -249,6 +249,15 @@ class Profile:
         """c(x)/c(0) = 1 (uniform drag, see the class docstring)."""
         return np.ones_like(np.asarray(x, dtype=float))
 
+    def nodes(self, count: int) -> np.ndarray:
+        """count + 1 element/segment ends: uniform, except that the column end x_f (where m jumps)
+        is one: round(count x_f) (at least 1) on [0, x_f], the rest (at least 1) on [x_f, 1]."""
+        if not self.breaks:
+            return np.linspace(0.0, 1.0, count + 1)
+        xf = self.breaks[0]
+        n1 = min(max(1, round(count * xf)), count - 1)
+        return np.concatenate([np.linspace(0.0, xf, n1 + 1), np.linspace(xf, 1.0, count - n1 + 1)[1:]])
+
     @property
     def breaks(self) -> tuple[float, ...]:
         """Interior points where m(x) jumps (the column end): FE nodes and chain joints go there."""

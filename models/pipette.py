@@ -22,9 +22,11 @@ models/units.py's: tip length 1, mass per length 1, time 1/f0.
 The chain is straight along +x at qpos0; motion is in the x-y plane. Fluid damping c acts on the
 absolute velocity through MuJoCo's inertia-box viscous model (density 0): each body gets the force
 -3 pi mu d v_com and the torque -pi mu d^3 omega, d the mean side of its inertia box (checked in
-tests/test_mujoco_model.py). A segment of mass m and lateral inertia I needs c m and c I: with
-mu = 2 c / (3 pi) that is d = m / 2 and, for a uniform segment (I = m h^2 / 12), exact; the axial
-inertia (which plain bending never feels) is chosen to give that d. docs/MUJOCO.md derives it.
+tests/test_mujoco_model.py). A segment of length h under the drag c per unit length needs the force
+c h and the torque c h^3 / 12: with mu = 2 c / (3 pi) that is d = h / 2 (= m / 2 for a uniform
+segment, rhoA = 1); the axial inertia (which plain bending never feels) is chosen to give that d.
+docs/MUJOCO.md derives it. A profiled case (Case.profile) gets segments with the integrated mass,
+COM and inertia of its section and hinges from its flexibility (docs/variants/profile.md).
 """
 
 from __future__ import annotations
@@ -38,9 +40,10 @@ import numpy as np
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import units as units_mod
-from icsi_pipette.models.case import Case, Groups
+from icsi_pipette.models.case import Case, Groups, Profile
 
 SEGMENTS = {"default": 16, "high": 32}  # N per fidelity (docs/MUJOCO.md, section 6)
+PROFILE_SEGMENTS = {"default": 32, "high": 64}  # profiled section: integrated (plain) chain (docs/variants/profile.md)
 # kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
 # "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
 KINEMATICS = {"default": "geometric", "high": "linear"}
@@ -68,8 +71,15 @@ class ChainCalibration:
     source: str = "plain"
 
 
-def plain_calibration(groups: Groups, segments: int) -> ChainCalibration:
-    """Uniform rigid segments; hinge stiffness EI/h, the clamp 2 EI/h (O(N^-2) frequencies)."""
+def plain_calibration(groups: Groups, segments: int, profile: Profile | None = None) -> ChainCalibration:
+    """Uniform rigid segments; hinge stiffness EI/h, the clamp 2 EI/h (O(N^-2) frequencies).
+    profile: segments with the section's integrated mass, COM and inertia, hinges from its flexibility."""
+    if profile is not None:
+        from icsi_pipette.models import calibration as spectral
+
+        h, m, com, inertia = spectral.profiled_rods(profile, segments)
+        return ChainCalibration(length=h, mass=m, com=com, inertia=inertia,
+                                stiffness=spectral.profiled_stiffness(groups, profile, h), source="profiled plain")
     n = segments
     h = np.full(n, 1.0 / n)
     k = np.full(n, groups.lam / h[0])
@@ -78,12 +88,16 @@ def plain_calibration(groups: Groups, segments: int) -> ChainCalibration:
 
 
 @functools.lru_cache(maxsize=64)
-def calibration(groups: Groups, segments: int, timestep: float) -> ChainCalibration:
+def calibration(groups: Groups, segments: int, timestep: float, profile: Profile | None = None) -> ChainCalibration:
     """The chain's lumped parameters: the one place to switch calibrations.
 
-    models/calibration.py (spectrum calibration, its own module) when present, else the plain one.
-    Cached: a fit depends only on (groups, N, dt), and modes/trace/compare ask for the same one.
+    models/calibration.py (spectrum calibration, its own module) when present, else the plain one;
+    a profiled section gets the integrated plain chain (the spectrum calibration targets the uniform
+    beam). Cached: a fit depends only on (groups, N, dt, profile), and modes/trace/compare ask for
+    the same one.
     """
+    if profile is not None:
+        return plain_calibration(groups, segments, profile)
     try:
         from icsi_pipette.models import calibration as spectral
     except ImportError:
@@ -114,8 +128,9 @@ def chain_matrices(cal: ChainCalibration, groups: Groups, *, damping: float = 0.
     """Linearised chain about the straight state, holder fixed, hinge coordinates q (N,).
 
     Returns (M, K, D), each (N, N): M q'' + D q' + K q = 0. K includes the tip spring and the
-    follower load (non-symmetric); D is the drag with coefficient `damping` per unit mass (the
-    in-engine drag is mass-proportional, see the module docstring).
+    follower load (non-symmetric); D is the in-engine drag with coefficient `damping` per unit
+    length: force damping h v_com and torque damping h^3/12 omega per segment (= damping x M for
+    uniform segments, see the module docstring).
     """
     n = len(cal.length)
     h, m, c, inertia = cal.length, cal.mass, cal.com, cal.inertia
@@ -133,7 +148,10 @@ def chain_matrices(cal: ChainCalibration, groups: Groups, *, damping: float = 0.
         k_phi[:, -1] += groups.zeta * h
     mass = t.T @ m_phi @ t
     stiff = np.diag(cal.stiffness) + t.T @ k_phi @ t
-    return mass, stiff, damping * mass
+    if np.array_equal(m, h) and np.array_equal(inertia, h**3 / 12):
+        return mass, stiff, damping * mass
+    drag = t.T @ (a.T @ (h[:, None] * a) + np.diag(h**3 / 12)) @ t
+    return mass, stiff, damping * drag
 
 
 def highest_frequency(cal: ChainCalibration, groups: Groups) -> float:
@@ -160,6 +178,8 @@ def segments_for(case: Case, segments: int | None = None) -> int:
 
 
 def _auto_segments(case: Case) -> int:
+    if case.profile is not None:
+        return PROFILE_SEGMENTS[case.mujoco.fidelity]
     n = SEGMENTS[case.mujoco.fidelity]
     try:
         from icsi_pipette.models import calibration as spectral
@@ -178,7 +198,7 @@ def timestep_for(case: Case, segments: int) -> float:
     g = case.groups
     if case.mujoco.timestep_star is not None:
         return float(case.mujoco.timestep_star)
-    limit = stable_limit(highest_frequency(plain_calibration(g, segments), g), g.kappa)
+    limit = stable_limit(highest_frequency(plain_calibration(g, segments, case.profile), g), g.kappa)
     out = output_interval(case)
     return out / math.ceil(out / (STABILITY_MARGIN * limit))
 
@@ -227,14 +247,14 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     dt = timestep_for(case, n)
     out = output_interval(case)
     for _ in range(4):
-        cal = calibration(g, n, dt)
+        cal = calibration(g, n, dt, case.profile)
         c_model = discrete_damping(g.kappa, dt) if g.kappa else 0.0
         omega_max = highest_frequency(cal, g)
         limit = stable_limit(omega_max, c_model)
         if case.mujoco.timestep_star is not None or dt <= STABILITY_MARGIN * limit * (1 + 1e-9):
             break
         dt = out / math.ceil(out / (STABILITY_MARGIN * limit))
-    if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments:
+    if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments and case.profile is None:
         cal = dataclasses.replace(cal, source=f"{cal.source} (N raised from {SEGMENTS[case.mujoco.fidelity]} "
                                               f"to {n} for the stiff tip spring phi = {g.phi:.4g})")
     if dt >= limit:
@@ -289,14 +309,15 @@ def build_spec(case: Case, *, segments: int | None = None, design: Design | None
         b.explicitinertial = True
         b.mass = float(cal.mass[i])
         b.ipos = [float(cal.com[i]), 0, 0]
-        # drag diameter: 3 pi mu d = c m with mu = 2 c / (3 pi); clipped to what a box can reach
+        # drag diameter: 3 pi mu d = c h with mu = 2 c / (3 pi); clipped to what a box can reach
         ell = math.sqrt(12 * float(cal.inertia[i]) / float(cal.mass[i]))
-        d = min(max(float(cal.mass[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
+        d = min(max(float(cal.length[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
         b.inertia = [axial_inertia_for(float(cal.mass[i]), float(cal.inertia[i]), d),
                      float(cal.inertia[i]), float(cal.inertia[i])]
         b.add_joint(name=f"hinge_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
                     stiffness=float(cal.stiffness[i]))
-        visual(b, f"seg_{i}_geom", float(cal.length[i]), u.outer_radius)
+        visual(b, f"seg_{i}_geom", float(cal.length[i]), u.outer_radius if case.profile is None else
+               u.outer_radius * float(case.profile.outer(float(cal.length[:i].sum() + cal.length[i] / 2))))
         parent = b
     parent.add_site(name="tip", pos=[float(cal.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
 

@@ -15,7 +15,8 @@ METHODS = ("numeric", "mujoco")
 
 def compare_case(case: Case, *, station: float = 1.0, segments: int | None = None,
                  out: str | os.PathLike | None = None, methods: Sequence[str] = METHODS) -> dict[str, Any]:
-    """e_max, rms, peak and lag differences against compare/analytic.py for each of `methods`,
+    """e_max, rms, peak and lag differences against compare/analytic.py (compare/numeric.py for a
+    profiled section, which analytic refuses) for each of `methods`,
     with each run's wall time (and for MuJoCo N, dt, steps, tracking error); an overlay PNG at
     `out` if given."""
     from icsi_pipette.compare import analytic, numeric
@@ -24,9 +25,15 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     solvers = {"numeric": lambda: numeric.trace(case, station=station),
                "mujoco": lambda: run.trace(case, station=station, segments=segments)}
     t0 = time.perf_counter()
-    ref = analytic.trace(case, station=station)
-    report: dict[str, Any] = {"case": case.name, "station": station, "reference": "analytic",
-                              "analytic": {"wall_s": time.perf_counter() - t0, "modes": ref.meta["modes"]}}
+    if case.profile is not None:  # analytic refuses a profiled section: the FEM is the reference
+        ref = numeric.trace(case, station=station)
+        methods = [m for m in methods if m != "numeric"]
+        report: dict[str, Any] = {"case": case.name, "station": station, "reference": "numeric",
+                                  "numeric": {"wall_s": time.perf_counter() - t0, "dofs": ref.meta["dofs"]}}
+    else:
+        ref = analytic.trace(case, station=station)
+        report = {"case": case.name, "station": station, "reference": "analytic",
+                  "analytic": {"wall_s": time.perf_counter() - t0, "modes": ref.meta["modes"]}}
     traces = []
     for name in methods:
         t0 = time.perf_counter()

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from icsi_pipette.errors import SimulationError
+from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import holder as holder_mod
 from icsi_pipette.models import pipette, units
 from icsi_pipette.models import case as case_mod
@@ -48,6 +48,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
 
     linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's."""
     t_wall = time.perf_counter()
+    _require_uniform(case)
     if linear is None:
         linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
     stations = np.asarray(stations, dtype=float)
@@ -237,10 +238,18 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
     return rows
 
 
+def _require_uniform(case: Case) -> None:
+    """The holder coupling assumes mass-proportional drag on uniform segments: refuse a profiled section."""
+    if case.profile is not None:
+        raise PipetteError(f"holder: {case.name} has a profiled section (tapered tip or partial fill column), "
+                           "not supported on the dynamic holder; use --method mujoco or numeric")
+
+
 def apparent_mass(case: Case, s: complex, *, segments: int | None = None) -> complex:
     """The pipette's apparent mass at the clamp, m_app(s) = m - sigma b^T (K + sigma M)^{-1} b, from the
     linearised chain (pipette.chain_matrices), sigma = s^2 + kappa s (the drag is mass-proportional on
     absolute velocity); b = d(lateral momentum)/d(hinge rates). Model units (rhoA L = 1)."""
+    _require_uniform(case)
     des = pipette.design(case, segments=segments)
     cal, g = des.calibration, case.groups
     mass, stiff, _ = pipette.chain_matrices(cal, g)

@@ -143,6 +143,8 @@ class Sweep:
             if m == "mujoco":
                 cols += [f"{suffix}_{lab}" for suffix, _ in META_COLUMNS]
             cols += [f"wall_s_{lab}"]
+        if "analytic" in self.methods and any(p.case is not None and p.case.profile is not None for p in self.points):
+            cols += ["analytic_solved_by"]  # profiled points: the FEM stands in for the analytic column
         return cols
 
 
@@ -424,7 +426,13 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
         lab = method_label(m)
         t0 = time.perf_counter()
         try:
-            solver = _solver(m)
+            if m == "analytic" and c.profile is not None:  # analytic refuses a profiled section
+                row["analytic_solved_by"] = "numeric"
+                solver = _solver("numeric")
+            else:
+                if m == "analytic":
+                    row["analytic_solved_by"] = "analytic"
+                solver = _solver(m)
             kwargs = {"progress": False} if "progress" in inspect.signature(solver).parameters else {}
             tr = solver(c, station=station, **kwargs)
             w = np.asarray(tr.w_star, dtype=float)
