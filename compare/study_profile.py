@@ -1,0 +1,189 @@
+"""Study of the "profile" variant (docs/variants/profile.md): a partial mercury column and a tapered tip.
+
+`partial_fill` and `taper` (registered in icsi_pipette/cli.py STUDIES) compute with the FEM
+(compare/numeric.py, which handles the profiled section; compare/analytic.py refuses it), overlay the
+MuJoCo chain at one intermediate point, write one PNG each and return a JSON-able summary.
+Cases: fig5_* (free tip in liquid) and fig6_* (spring tip on the membrane, with its follower load).
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+from typing import Any
+
+import numpy as np
+
+from icsi_pipette.compare import metrics
+from icsi_pipette.compare import numeric
+from icsi_pipette.models import case as cases
+from icsi_pipette.models import units
+
+FREE, SPRING = "fig5", "fig6"
+WALL_RATIO = 0.8  # Di / Do of the paper's pipette, kept along a taper
+OVERLAY_FRACTION = 0.5  # column_length / L of the MuJoCo overlay
+OVERLAY_TAPER = 0.5  # Do_tip / Do of the MuJoCo overlay
+
+
+def _case(name: str, *, quick: bool, pipette: dict | None = None, fill: dict | None = None) -> cases.Case:
+    """A bundled case with [pipette]/[fill] keys added (validated by case.from_dict like a file)."""
+    path = cases.resolve(name)
+    data = cases.read_toml(path)
+    data.setdefault("pipette", {}).update(pipette or {})
+    data.setdefault("fill", {}).update(fill or {})
+    if quick:
+        data.setdefault("output", {})["samples"] = 601
+    return cases.from_dict(data, where=str(path), name=name)
+
+
+def _point(c: cases.Case, *, quick: bool) -> dict[str, Any]:
+    """FEM numbers of one case: omega_1..3, peak |w*(1)|, and for a spring tip the peak F_s [N]."""
+    res = {"elements": 4, "degree": 16} if quick else {}
+    tr = numeric.trace(c, **res)
+    peak = float(np.max(np.abs(tr.w_star)))
+    out = {"omega": [m.omega for m in numeric.modes(c, count=3, **res)], "peak_w_star": peak}
+    if c.groups.tip == "spring":
+        out["F_s_max_N"] = float(units.spring_force(c, peak))
+    return out
+
+
+def _overlay(c: cases.Case, *, quick: bool) -> dict[str, Any]:
+    """MuJoCo (linear kinematics: the PDE's contract) against the FEM tip trace."""
+    from icsi_pipette.sim import run
+
+    if quick:
+        c = c.replace(periods=3.0, samples=301)
+    ref = numeric.trace(c)
+    t0 = time.perf_counter()
+    tr = run.trace(c, segments=16 if quick else None, linear=True, progress=False)
+    return {"t_star": ref.t_star, "fem": ref.w_star, "mujoco": tr.w_star, "e_max": metrics.compare(ref, tr)["e_max"],
+            "segments": tr.meta["segments"], "timestep_star": tr.meta["timestep_star"],
+            "calibration": tr.meta["calibration"], "wall_s": time.perf_counter() - t0}
+
+
+def _save(fig, path: pathlib.Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from icsi_pipette.trace import atomic_write
+
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    plt.close(fig)
+
+
+def _plot(out: pathlib.Path, xlabel: str, series: dict[str, dict[str, list]], ov: dict[str, Any],
+          ov_title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    styles = {FREE: "-", SPRING: "--"}
+    for i, (label, s) in enumerate(series.items()):
+        ls, col = styles[label.split()[0]], f"C{i}"
+        om = np.array(s["omega"])
+        for n in range(3):
+            ax[0, 0].semilogy(s["x"], om[:, n], ls, color=col, marker=".", label=label if n == 0 else None)
+        ax[0, 1].plot(s["x"], s["peak_w_star"], ls, color=col, marker=".", label=label)
+        if "F_s_max_N" in s:
+            ax[1, 0].plot(s["x"], np.array(s["F_s_max_N"]) * 1e6, ls, color=col, marker=".", label=label)
+    ax[0, 0].set(xlabel=xlabel, ylabel=r"$\omega_n^*$ (n = 1, 2, 3)", title="first three frequencies (FEM)")
+    ax[0, 1].set(xlabel=xlabel, ylabel=r"peak $|w^*(1)|$", title="peak tip deflection")
+    ax[1, 0].set(xlabel=xlabel, ylabel=r"peak $F_s$ [$\mu$N]", title="peak shear on the membrane (spring tip)")
+    for a in (ax[0, 0], ax[0, 1], ax[1, 0]):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    ax[1, 1].plot(ov["t_star"], ov["fem"], "k-", lw=1.2, label="FEM")
+    ax[1, 1].plot(ov["t_star"], ov["mujoco"], "r--", lw=1.0,
+                  label=f"MuJoCo N = {ov['segments']}, e_max = {ov['e_max']:.2%}")
+    ax[1, 1].set(xlabel="$t^*$", ylabel="$w^*(1)$", title=ov_title)
+    ax[1, 1].legend(fontsize=7)
+    ax[1, 1].grid(alpha=0.3)
+    _save(fig, out)
+
+
+def _limit(c_profiled: cases.Case, c_uniform: cases.Case, *, analytic: bool) -> dict[str, float]:
+    """How far a profiled case in its uniform limit is from the uniform case: e_max of the tip
+    traces and the largest relative difference of omega_1..3 (reference: analytic or FEM)."""
+    from icsi_pipette.compare import analytic as an
+
+    ref = an.trace(c_uniform) if analytic else numeric.trace(c_uniform)
+    ref_om = np.array([m.omega for m in (an.modes(c_uniform, count=3) if analytic else numeric.modes(c_uniform, count=3))])
+    om = np.array([m.omega for m in numeric.modes(c_profiled, count=3)])
+    return {"e_max": metrics.compare(ref, numeric.trace(c_profiled))["e_max"],
+            "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}
+
+
+def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+    """A mercury column over x* in [0, L_f/L] from the shoulder, the rest empty, L_f/L from 0 to 1.
+
+    L_f = 0 is the empty case itself; the limits are checked against the bundled cases (summary
+    "limits"). Writes variant_partial_fill.png."""
+    t_wall = time.perf_counter()
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fractions = np.linspace(0.0, 1.0, 5 if quick else 21)
+    series: dict[str, dict[str, list]] = {}
+    for fig in (FREE, SPRING):
+        label = f"{fig} mercury column"
+        s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
+        for xf in fractions:
+            if xf == 0.0:
+                c = _case(f"{fig}_empty", quick=quick)
+            else:
+                base = _case(f"{fig}_mercury", quick=quick)
+                c = _case(f"{fig}_mercury", quick=quick, fill={"column_length": float(xf) * base.physical.length})
+            for k, v in _point(c, quick=quick).items():
+                s.setdefault(k, []).append(v)
+            s["x"].append(float(xf))
+        series[label] = s
+    length = _case("fig5_mercury", quick=quick).physical.length
+    limits = {
+        "empty_at_0.01": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": 0.01 * length}),
+                                _case("fig5_empty", quick=quick), analytic=False),
+        "full_at_1": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": length}),
+                            _case("fig5_mercury", quick=quick), analytic=True),
+    }
+    ov_case = _case("fig5_mercury", quick=quick, fill={"column_length": OVERLAY_FRACTION * length})
+    ov = _overlay(ov_case, quick=quick)
+    path = out_dir / "variant_partial_fill.png"
+    _plot(path, "column length $L_f / L$", series, ov,
+          f"fig5 mercury, $L_f/L$ = {OVERLAY_FRACTION:g}: tip trace")
+    return {"variant": "partial-fill", "files": [str(path)], "quick": quick, "fractions": fractions.tolist(),
+            "series": series, "limits": limits,
+            "mujoco_overlay": {k: ov[k] for k in ("e_max", "segments", "timestep_star", "calibration", "wall_s")}
+            | {"case": "fig5_mercury", "column_fraction": OVERLAY_FRACTION},
+            "wall_s": time.perf_counter() - t_wall}
+
+
+def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+    """Tip outer diameter Do_tip / Do from 1 down to 0.4 (Di / Do = 0.8 kept), empty and mercury,
+    free tip in liquid (fig5) and spring tip (fig6). Writes variant_taper.png."""
+    t_wall = time.perf_counter()
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ratios = np.linspace(1.0, 0.4, 4 if quick else 13)
+    series: dict[str, dict[str, list]] = {}
+    for fig in (FREE, SPRING):
+        for fill in ("empty", "mercury"):
+            s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
+            for r in ratios:
+                do = _case(f"{fig}_{fill}", quick=quick).physical.outer_diameter
+                c = _case(f"{fig}_{fill}", quick=quick, pipette={"tip_outer_diameter": float(r) * do,
+                                                                 "tip_inner_diameter": float(r) * WALL_RATIO * do})
+                for k, v in _point(c, quick=quick).items():
+                    s.setdefault(k, []).append(v)
+                s["x"].append(float(r))
+            series[f"{fig} {fill}"] = s
+    do = _case("fig5_mercury", quick=quick).physical.outer_diameter
+    ov_case = _case("fig5_mercury", quick=quick, pipette={"tip_outer_diameter": OVERLAY_TAPER * do,
+                                                          "tip_inner_diameter": OVERLAY_TAPER * WALL_RATIO * do})
+    ov = _overlay(ov_case, quick=quick)
+    path = out_dir / "variant_taper.png"
+    _plot(path, r"tip diameter ratio $D_{o,tip} / D_o$", series, ov,
+          f"fig5 mercury, $D_{{o,tip}}/D_o$ = {OVERLAY_TAPER:g}: tip trace")
+    return {"variant": "taper", "files": [str(path)], "quick": quick, "ratios": ratios.tolist(), "series": series,
+            "mujoco_overlay": {k: ov[k] for k in ("e_max", "segments", "timestep_star", "calibration", "wall_s")}
+            | {"case": "fig5_mercury", "tip_ratio": OVERLAY_TAPER},
+            "wall_s": time.perf_counter() - t_wall}
