@@ -67,7 +67,7 @@ def _save(fig, path: pathlib.Path) -> None:
     from icsi_pipette.trace import atomic_write
 
     fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
     plt.close(fig)
 
 
@@ -123,7 +123,7 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
     t_wall = time.perf_counter()
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    fractions = np.linspace(0.0, 1.0, 5 if quick else 21)
+    fractions = np.linspace(0.0, 1.0, 3 if quick else 21)
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
         label = f"{fig} mercury column"
@@ -163,7 +163,7 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     t_wall = time.perf_counter()
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    ratios = np.linspace(1.0, 0.4, 4 if quick else 13)
+    ratios = np.linspace(1.0, 0.4, 3 if quick else 13)
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
         for fill in ("empty", "mercury"):

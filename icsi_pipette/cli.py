@@ -85,7 +85,11 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 
 def cmd_groups(args: argparse.Namespace) -> int:
-    print(json.dumps(_case(args.case).groups.as_dict(), indent=2))
+    c = _case(args.case)
+    out = c.groups.as_dict()
+    if c.profile is not None:  # the groups are the shoulder section's; the profile says how the tip differs
+        out["profile"] = c.profile.as_dict()
+    print(json.dumps(out, indent=2))
     return 0
 
 

@@ -50,6 +50,11 @@ MATCH_FRACTION = {"free": 0.75, "spring": 0.7, "pinned": 0.7}  # m = floor(f N) 
 # Stiff tip spring: N >= 16 (phi / 400)^0.4, rounded up to a multiple of 4, at most 64 (e_max <= 2 % on
 # the replica for phi 400 to 1e4; the m-mode floor itself is 7.8 % / 19 % at m = 11, phi 2750 / 7244)
 STIFF_SPRING = {"phi": 400.0, "segments": 16, "power": 0.4, "step": 4, "max": 64}
+# profiled section: m = min(floor(0.5 N), 16) matched. Its drag (c per length) is not proportional to its
+# mass, so the modal drag depends on the mode shapes, which matching many high modes distorts: measured on
+# fig5_mercury with L_f/L = 0.5, e_max 0.26 % (N 32, m 16) vs 1.9 % (m 24); N 48: 0.35 % (m 16) vs 1.0 % (m 24)
+PROFILE_MATCH_FRACTION = 0.5
+PROFILE_MATCH_MAX = 16
 _U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
 
 
@@ -340,11 +345,14 @@ def _newton(base: LinearChain, x: np.ndarray, x_ref: np.ndarray, target: np.ndar
 
 
 def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float | None,
-                     iters: int = 60, tol: float = 1e-12) -> tuple[np.ndarray, float]:
+                     iters: int = 60, tol: float = 1e-12, *, base: LinearChain | None = None,
+                     k_ref: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Newton with minimum-norm steps in log k (towards the plain stiffness) on the constraints
-    omega_n(chain) = target_n (n < m) and, if `static` is given, H_chain(0) = static."""
-    x0 = np.log(plain_stiffness(g, h))
-    x, err = _newton(linear_chain(g, h, np.zeros(len(h))), x0.copy(), x0, target, static, iters, tol)
+    omega_n(chain) = target_n (n < m) and, if `static` is given, H_chain(0) = static.
+    base, k_ref: the stiffness-free chain and the reference stiffness (default: uniform rods, plain)."""
+    x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
+    base = linear_chain(g, h, np.zeros(len(h))) if base is None else base
+    x, err = _newton(base, x0.copy(), x0, target, static, iters, tol)
     return np.exp(x), err
 
 
@@ -372,7 +380,8 @@ def participation_jacobian(ch: LinearChain, m: int) -> tuple[np.ndarray, np.ndar
 
 def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarray, static: float | None,
                        p_beam: np.ndarray, weight: np.ndarray, iters: int = 40, tol: float = 1e-12,
-                       reg: float = 1e-3) -> np.ndarray:
+                       reg: float = 1e-3, *, base: LinearChain | None = None,
+                       k_ref: np.ndarray | None = None) -> np.ndarray:
     """Use the N - m (- 1) free directions of the stiffness solution to fit the participations.
 
     Minimises ||weight (P_chain - P_beam)||^2 + reg^2 ||log k - log k_plain||^2 over the constraint
@@ -382,8 +391,8 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
     objective. weight: fit_weight (ringing after the impulsive start, or the forced response at the
     drive under heavy drag, relative to mode 1)."""
     n = len(h)
-    base = linear_chain(g, h, np.zeros(n))
-    x0 = np.log(plain_stiffness(g, h))
+    base = linear_chain(g, h, np.zeros(n)) if base is None else base
+    x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
     x = np.log(k)
 
     def objective(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -559,6 +568,83 @@ def profiled_stiffness(g: Groups, profile: Profile, length: np.ndarray) -> np.nd
         return ((b - a)[:, None] / 2 * wg / (g.lam * profile.e(xq))).sum(axis=1)
 
     return 1.0 / (flex(lo, s[:-1]) + flex(s[:-1], mid))
+
+
+def _axial_inertia(mass: np.ndarray, inertia: np.ndarray, diameter: np.ndarray) -> np.ndarray:
+    """Axial inertia giving MuJoCo's inertia box the mean side `diameter` (pipette.axial_inertia_for)."""
+    ell = np.sqrt(12 * inertia / mass)
+    r = np.clip(3 * diameter / ell, 1.0, math.sqrt(5.0))
+    u = (2 * r - np.sqrt(4 * r * r - 5 * (r * r - 1))) / 5
+    return mass * (u * ell) ** 2 / 6
+
+
+def fem_modes(g: Groups, profile: Profile, count: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """The profiled beam's first `count` frequencies omega_n and tip participations P_n, and its
+    static tip gain H(0), from the FEM (compare/numeric.py, default resolution; frequencies to ~1e-12).
+
+    FEM: M q'' + K q = -m0 b'' - k0 b, tip = r0 b + r q; with right/left modes phi_n, psi_n the
+    residue of H(mu) = r0 - r (K + mu M)^-1 (mu m0 + k0) at mu = -omega_n^2 gives
+    P_n = (r phi_n) psi_n^T (omega_n^2 m0 - k0) / (psi_n^T M phi_n omega_n^2) (as chain_modes)."""
+    from icsi_pipette.compare import numeric
+
+    d = numeric.assemble(g, numeric.DEFAULT_ELEMENTS, numeric.DEFAULT_DEGREE, profile)
+    while len(d.free) < 3 * count:
+        d = numeric.assemble(g, 2 * d.elements, d.degree, profile)
+    r, r0 = d.row(1.0)
+    w2, vl, vr = sla.eig(d.stiffness, d.mass, left=True, right=True)
+    order = np.argsort(w2.real)[:count]
+    w2, vl, vr = w2.real[order], vl[:, order].real, vr[:, order].real
+    if np.any(w2 <= 0):
+        raise PipetteError(f"zeta = {g.zeta:g}: the profiled beam is beyond its flutter/buckling load; accepted: a smaller zeta")
+    nrm = np.einsum("in,ij,jn->n", vl, d.mass, vr)
+    p = np.zeros(count) if g.tip == "pinned" else (r @ vr) * (w2 * (vl.T @ d.m0) - vl.T @ d.k0) / (nrm * w2)
+    static = 0.0 if g.tip == "pinned" else float(r0 - r @ np.linalg.solve(d.stiffness, d.k0))
+    return np.sqrt(w2), p, static
+
+
+def calibrate_profiled(groups: Groups, profile: Profile, segments: int, timestep: float | None = None,
+                       *, fit: str = "participation", tolerance: float = 1e-9) -> ChainCalibration:
+    """The spectrum calibration for a profiled section: profiled_rods (integrated mass, COM, inertia),
+    hinges solved so that the first m = min(floor(N / 2), 16) chain frequencies equal the
+    FEM's (pre-warped for Euler at `timestep` with the shoulder's kappa), the static tip gain too
+    (spring tip), and the free directions fitted to the FEM's tip participations (as `calibrate`;
+    start: profiled_stiffness).
+    Falls back to m - 1 modes, and to the profiled plain chain, as `calibrate` does."""
+    if fit not in FITS:
+        raise CaseError(f"calibration fit {fit!r}: accepted: {', '.join(FITS)}")
+    n = int(segments)
+    h, mass, com, inertia = profiled_rods(profile, n)
+    base = linear_chain(groups, h, np.zeros(n), mass=mass, com=com, inertia=inertia)
+    k_ref = profiled_stiffness(groups, profile, h)
+    m = max(1, min(int(PROFILE_MATCH_FRACTION * n), PROFILE_MATCH_MAX))
+    om_fem, p_fem, g_static = fem_modes(groups, profile, m)
+    want_static = groups.tip == "spring"
+    km = euler_drag(groups.kappa, timestep)
+    notes, k, err = [], k_ref, 0.0
+    while m > 0:
+        target = prewarp(om_fem[:m], groups.kappa, timestep)
+        k, err = _solve_stiffness(groups, h, target, g_static if want_static else None, base=base, k_ref=k_ref)
+        if err <= tolerance and np.all(np.isfinite(k)):
+            if fit == "participation" and groups.tip != "pinned" and m < n:
+                k = _fit_participation(groups, h, k, target, g_static if want_static else None, p_fem[:m],
+                                       fit_weight(om_fem[:m], groups.kappa), base=base, k_ref=k_ref)
+            break
+        notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
+        m -= 1
+    method = "spectrum" if m else "plain"
+    if not m:
+        k, err = k_ref, 0.0
+        notes.append("fell back to the profiled plain stiffness")
+    ch = dataclasses.replace(base, stiffness=base.stiffness + np.diag(k))
+    om_chain, p_chain = chain_modes(ch)
+    return ChainCalibration(
+        segment_length=h, segment_mass=mass, segment_com=com, segment_inertia=inertia,
+        axial_inertia=_axial_inertia(mass, inertia, h / 2),
+        joint_stiffness=k, viscosity=2.0 * km / (3.0 * math.pi), kappa_model=km, timestep=timestep,
+        integrator="Euler", stable_timestep=stable_timestep(float(om_chain.max()), km),
+        target_omega=om_fem[:m], model_omega=om_chain[:m], participation_beam=p_fem[:m],
+        participation_chain=p_chain[:m], static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err,
+        method=method, notes="; ".join(notes + ["profiled section: FEM targets"]))
 
 
 def stiff_spring_segments(groups: Groups) -> int:

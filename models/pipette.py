@@ -92,12 +92,14 @@ def calibration(groups: Groups, segments: int, timestep: float, profile: Profile
     """The chain's lumped parameters: the one place to switch calibrations.
 
     models/calibration.py (spectrum calibration, its own module) when present, else the plain one;
-    a profiled section gets the integrated plain chain (the spectrum calibration targets the uniform
-    beam). Cached: a fit depends only on (groups, N, dt, profile), and modes/trace/compare ask for
+    a profiled section gets calibration.calibrate_profiled (integrated segments, FEM spectrum targets).
+    Cached: a fit depends only on (groups, N, dt, profile), and modes/trace/compare ask for
     the same one.
     """
     if profile is not None:
-        return plain_calibration(groups, segments, profile)
+        from icsi_pipette.models import calibration as spectral
+
+        return _adopt(spectral.calibrate_profiled(groups, profile, segments, timestep))
     try:
         from icsi_pipette.models import calibration as spectral
     except ImportError:

@@ -109,10 +109,10 @@ def _two_section_frequencies(lam, m_r, xf, count):
 
 def test_partial_column_frequencies_match_the_exact_two_section_beam():
     # independent of the FEM: the piecewise-uniform beam's transfer determinant. The FEM's
-    # p-convergence is spectral with the node at x_f: 1e-12 already at 4 x 12 (measured)
+    # p-convergence is spectral with the node at x_f: measured 7e-15 at 4 x 12 (2 x 8: 7e-9)
     c = make("fig4_mercury", fill__column_length=0.37 * L)
     exact = _two_section_frequencies(c.groups.lam, float(c.profile.m(0.9)), 0.37, 3)
-    np.testing.assert_allclose(omegas(numeric.modes(c, count=3, elements=4, degree=12)), exact, rtol=1e-9)
+    np.testing.assert_allclose(omegas(numeric.modes(c, count=3, elements=4, degree=12)), exact, rtol=1e-11)
 
 
 def test_fem_trace_converges_in_p_for_taper_and_column():
@@ -197,13 +197,22 @@ def test_in_engine_drag_is_c_per_unit_length():
 
 
 def test_mujoco_trace_matches_the_fem_for_a_partial_column():
-    # N = 16, 3 periods: measured e_max 1.5 % (N = 32: 0.67 %, 48: 0.45 % over 6 periods)
+    # undamped fig4_mercury, L_f/L = 0.5, N = 16, 3 periods: the FEM-spectrum calibration measured
+    # e_max 0.054 %, the integrated plain chain 5.8 % (6 periods: 0.04 % vs 9.1 %)
+    import dataclasses
+
     from icsi_pipette.sim import run
 
-    c = make("fig5_mercury", samples=301, fill__column_length=0.5 * L).replace(periods=3.0)
+    c = make("fig4_mercury", samples=301, fill__column_length=0.5 * L).replace(periods=3.0)
+    ref = numeric.trace(c)
     tr = run.trace(c, segments=16, linear=True, progress=False)
-    assert tr.meta["calibration"] == "profiled plain"
-    assert metrics.compare(numeric.trace(c), tr)["e_max"] < 0.025
+    assert tr.meta["calibration"] == "spectrum(m=8)"
+    des = pipette.design(c, segments=16)
+    plain = dataclasses.replace(des, calibration=pipette.plain_calibration(c.groups, 16, c.profile))
+    pl = run.simulate(c, model=pipette.build_model(c, design=plain), linear=True, progress=False)
+    e_spec = metrics.compare(ref, tr)["e_max"]
+    e_plain = float(np.max(np.abs(pl.w_star[:, 0] - ref.w_star)) / np.max(np.abs(ref.w_star)))
+    assert e_spec < 2e-3 and e_plain > 10 * e_spec, (e_spec, e_plain)
 
 
 def test_calibration_cache_keys_on_the_profile():
