@@ -255,7 +255,18 @@ def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: i
     w2 = _eig(d)
     _check_spectrum(w2, case.groups, count)
     om = np.sqrt(w2[:count].real)
-    return [Mode(n=i + 1, omega=float(o), damping_ratio=float(case.groups.kappa / (2 * o))) for i, o in enumerate(om)]
+    kappa_n = np.full(count, case.groups.kappa) if d.drag is None else _modal_drag(d, case.groups.kappa, count)
+    return [Mode(n=i + 1, omega=float(o), damping_ratio=float(k / (2 * o))) for i, (o, k) in enumerate(zip(om, kappa_n))]
+
+
+def _modal_drag(d: Discretisation, kappa: float, count: int) -> np.ndarray:
+    """kappa_n = kappa (psi_n^T G phi_n) / (psi_n^T M phi_n) (count,) for a drag matrix G = int g N N that is
+    not M (profiled section): each undamped mode's drag to first order, as sim/run.modes reports it.
+    Light parts of the tip (an empty distal part, a thin taper) make it much larger than kappa."""
+    mu, vl, vr = sla.eig(d.mass, d.stiffness, left=True, right=True)  # M v = mu K v, mu = 1 / omega^2
+    order = np.argsort(-mu.real)[:count]
+    vl, vr = vl[:, order].real, vr[:, order].real
+    return kappa * np.einsum("in,ij,jn->n", vl, d.drag, vr) / np.einsum("in,ij,jn->n", vl, d.mass, vr)
 
 
 def _resolution(elements: int | None, degree: int | None) -> tuple[int, int]:

@@ -249,7 +249,8 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     dt = timestep_for(case, n)
     out = output_interval(case)
     for _ in range(4):
-        cal = calibration(g, n, dt, case.profile)
+        # the 3-argument call for uniform cases: the signature benches and tests substitute
+        cal = calibration(g, n, dt) if case.profile is None else calibration(g, n, dt, case.profile)
         c_model = discrete_damping(g.kappa, dt) if g.kappa else 0.0
         omega_max = highest_frequency(cal, g)
         limit = stable_limit(omega_max, c_model)

@@ -72,6 +72,9 @@ def test_fem_uniform_limit_reproduces_the_baseline_to_round_off(name):
     a, b = numeric.trace(base), numeric.trace(prof)
     assert np.abs(a.w_star - b.w_star).max() < 1e-8 * np.abs(a.w_star).max()
     np.testing.assert_allclose(omegas(numeric.modes(prof, count=5)), omegas(numeric.modes(base, count=5)), rtol=1e-12)
+    # the modal drag psi^T G phi / psi^T M phi is exactly kappa when G = M
+    np.testing.assert_allclose([m.damping_ratio for m in numeric.modes(prof, count=5)],
+                               [m.damping_ratio for m in numeric.modes(base, count=5)], rtol=1e-9)
 
 
 def test_short_column_is_the_empty_pipette():
