@@ -29,7 +29,7 @@ from scipy import signal
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.models.case import BaseMotion, Case, Groups
+from icsi_pipette.models.case import BaseMotion, Case, Groups, planar_only
 from icsi_pipette.trace import Mode, Trace
 
 MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
@@ -357,6 +357,7 @@ def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
 
 def modes(case: Case, *, count: int = 10) -> list[Mode]:
     """The first `count` natural modes: omega_n (rad per unit t*), damping ratio kappa/(2 omega_n)."""
+    planar_only(case, "analytic modes (3D: each principal plane, compare/tilt.py planes)")
     g = case.groups
     e = eigen(g, max(count, 1))
     return [Mode(n=i + 1, omega=float(w), damping_ratio=float(g.kappa / (2 * w))) for i, w in enumerate(e.omega[:count])]
@@ -492,7 +493,7 @@ def _base_rate(base: BaseMotion) -> float:
 
 
 def _is_closed_form(base: BaseMotion) -> bool:
-    return base.kind == "decaying_sine" and base.onset == "impulsive"
+    return base.kind == "decaying_sine" and base.onset == "impulsive" and base.phase == 0.0
 
 
 def _default_time_method(base: BaseMotion) -> str:
@@ -621,6 +622,12 @@ def trace(case: Case, *, station: float = 1.0, count: int | None = None, project
     time_method None picks closed_form for the impulsive decaying sine, else convolution."""
     station = _check_station(station)
     _check_projection(projection)  # before any eigen-solve
+    if case.tilt is not None:  # 3D: two principal planes of this solver, rotated back (w_z_star)
+        if count is not None or projection != "adjoint" or time_method is not None:
+            raise PipetteError("analytic trace of a 3D case: count, projection and time_method are not supported")
+        from icsi_pipette.compare import tilt
+
+        return tilt.trace(case, station=station, method="analytic")
     x = np.array([station])
     ref = station if not (case.groups.tip == "pinned" and station == 1.0) else 0.5
     w, meta = _solve(case, x, count, projection, ref, time_method)
@@ -630,6 +637,7 @@ def trace(case: Case, *, station: float = 1.0, count: int | None = None, project
 
 def profiles(case: Case, x: np.ndarray, *, count: int | None = None, projection: str = "adjoint") -> np.ndarray:
     """w*(x_p, t_s): (S, P) on case.time_grid() for stations x (P,) in [0, 1]."""
+    planar_only(case, "analytic profiles")
     x = np.atleast_1d(np.asarray(x, float))
     if x.size == 0 or np.any((x < 0) | (x > 1)) or not np.all(np.isfinite(x)):
         raise PipetteError("x: accepted: stations in [0, 1]")
@@ -654,6 +662,7 @@ def step_response(groups: Groups, x: np.ndarray, t: np.ndarray, *, count: int = 
 def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
     """Per mode n (count,): omega, omega/omega_1, and the amplitude max_t |gamma_n X_n(1) R_n(t)| of
     that mode's contribution to the tip trace (Figs. 3b-c, 4d-e; in units of a0)."""
+    planar_only(case, "analytic spectrum")
     g = case.groups
     e = eigen(g, count)
     coeff = e.coefficients(projection)
@@ -684,6 +693,7 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     scaled cases in units of k_L a0 (spring) or EI a0/L^3 (pinned), named in "unit".
     Returns {"t_star" (S,), "force" (S,), "unit", "meta"}.
     """
+    planar_only(case, "analytic shear_force (3D: compare/tilt.py shear_force)")
     g, p = case.groups, case.physical
     t = case.time_grid()
     if g.tip == "free":

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
-from icsi_pipette.models.case import Case, Groups
+from icsi_pipette.models.case import Case, Groups, planar_only
 from icsi_pipette.trace import Mode, Trace
 
 DEFAULT_ELEMENTS = 6  # with DEFAULT_DEGREE: fig4_mercury tip trace within ~1.2e-5 of the peak (docs/NUMERIC.md)
@@ -201,6 +201,7 @@ def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: i
 
     Raises PipetteError naming zeta when omega^2 turns complex (flutter) or non-positive (buckling).
     """
+    planar_only(case, "numeric modes (3D: each principal plane, compare/tilt.py planes)")
     if count < 1:
         raise CaseError(f"count {count}: must be >= 1")
     ne, p = _resolution(elements, degree)
@@ -428,6 +429,7 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
 
     integrator: auto | exact (decaying sine, impulsive onset only) | polynomial.
     """
+    planar_only(case, "numeric solve/profiles")
     t_wall = time.perf_counter()
     ne, p = _resolution(elements, degree)
     d = assemble(case.groups, ne, p)
@@ -440,7 +442,7 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
     # displacement functional on y: rows @ q = rows @ R^-1 y[:n]
     out_rows = np.zeros((len(rows), 2 * n))
     out_rows[:, :n] = sla.solve_triangular(fo.r, rows.T, trans="T", lower=False).T
-    exact_ok = base.kind == "decaying_sine" and base.onset == "impulsive"
+    exact_ok = base.kind == "decaying_sine" and base.onset == "impulsive" and base.phase == 0.0
     if integrator == "auto":
         integrator = "exact" if exact_ok else "polynomial"
     if integrator == "exact":
@@ -469,7 +471,13 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
 
 # ------------------------------------------------------------------------------ public
 def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degree: int | None = None) -> Trace:
-    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,)."""
+    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,); 3D cases add w_z_star."""
+    if case.tilt is not None:  # 3D: two principal planes of this solver, rotated back
+        if elements is not None or degree is not None:
+            raise PipetteError("numeric trace of a 3D case: elements and degree are not supported")
+        from icsi_pipette.compare import tilt
+
+        return tilt.trace(case, station=station, method="numeric")
     w, meta = solve(case, np.array([station]), elements=elements, degree=degree)
     t = case.time_grid()
     return Trace(method="numeric", station=float(station), t_star=t, w_star=w[:, 0],

@@ -29,13 +29,19 @@ class Trace:
     w_star: np.ndarray
     base_star: np.ndarray
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    w_z_star: np.ndarray | None = None  # 3D cases (Case.tilt): out-of-plane deflection; w_star stays in-plane (y)
 
     def columns(self, case: Case) -> dict[str, np.ndarray]:
-        """Named output columns: t_star, w_star, base_star, and for physical cases t_s, base_m, w_m."""
+        """Named output columns: t_star, w_star, base_star, and for physical cases t_s, base_m, w_m;
+        3D cases add w_z_star (and w_z_m)."""
         cols = {"t_star": self.t_star, "w_star": self.w_star, "base_star": self.base_star}
+        if self.w_z_star is not None:
+            cols["w_z_star"] = self.w_z_star
         if case.physical is not None:
             cols |= {"t_s": units.seconds(case, self.t_star), "base_m": units.metres(case, self.base_star),
                      "w_m": units.metres(case, self.w_star)}
+            if self.w_z_star is not None:
+                cols["w_z_m"] = units.metres(case, self.w_z_star)
         return cols
 
 

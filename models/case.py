@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from icsi_pipette.errors import CaseError
+from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.materials import FILL_NAMES, FILLS, GLASS
 
 TIPS = ("free", "spring", "pinned")
@@ -68,6 +68,7 @@ class BaseMotion:
     onset_time: float = 0.0
     t_samples: tuple[float, ...] = ()
     w_samples: tuple[float, ...] = ()
+    phase: float = 0.0  # decaying_sine only: sin(2 pi t + phase); the tilt variant's out-of-plane base
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         t = np.asarray(t, dtype=float)
@@ -75,7 +76,7 @@ class BaseMotion:
 
     def _shape(self, t: np.ndarray) -> np.ndarray:
         if self.kind == "decaying_sine":
-            return np.where(t >= 0, np.exp(-self.eta * t) * np.sin(2 * np.pi * t), 0.0)
+            return np.where(t >= 0, np.exp(-self.eta * t) * np.sin(2 * np.pi * t + self.phase), 0.0)
         if self.kind == "tanh_step":
             return np.where(t >= 0, np.tanh(self.step_rate * t), 0.0)
         return self._interpolant()(t)
@@ -97,7 +98,8 @@ class BaseMotion:
         t = np.asarray(t, dtype=float)
         g, s = self._shape(t), self._onset(t)
         if self.kind == "decaying_sine":
-            dg = np.exp(-self.eta * t) * (2 * np.pi * np.cos(2 * np.pi * t) - self.eta * np.sin(2 * np.pi * t))
+            wt = 2 * np.pi * t + self.phase
+            dg = np.exp(-self.eta * t) * (2 * np.pi * np.cos(wt) - self.eta * np.sin(wt))
         elif self.kind == "tanh_step":
             dg = self.step_rate * (1 - np.tanh(self.step_rate * t) ** 2)  # no cosh overflow
         else:
@@ -118,8 +120,9 @@ class BaseMotion:
         g, s = self._shape(t), self._onset(t)
         if self.kind == "decaying_sine":
             e, w = np.exp(-self.eta * t), 2 * np.pi
-            dg = e * (w * np.cos(w * t) - self.eta * np.sin(w * t))
-            ddg = e * ((self.eta**2 - w**2) * np.sin(w * t) - 2 * self.eta * w * np.cos(w * t))
+            wt = w * t + self.phase
+            dg = e * (w * np.cos(wt) - self.eta * np.sin(wt))
+            ddg = e * ((self.eta**2 - w**2) * np.sin(wt) - 2 * self.eta * w * np.cos(wt))
         elif self.kind == "tanh_step":
             th = np.tanh(self.step_rate * t)
             dg = self.step_rate * (1 - th**2)
@@ -218,6 +221,36 @@ class MujocoSettings:
 
 
 @dataclasses.dataclass(frozen=True)
+class Tilt:
+    """The 3D variant (docs/variants/tilt.md): out-of-plane base motion and a tilted membrane.
+
+    Pipette axis x, drive along y, z out of the drive plane. Base: b_y = b(t) (the case's base),
+    b_z = out_of_plane S(t) e^{-eta t} sin(2 pi t + phase). Membrane: normal at angle `tilt` [rad]
+    to the pipette axis, tilted towards e = (cos azimuth, sin azimuth) in (y, z); lateral tip
+    stiffness K = k_L (I + (normal_ratio - 1) sin^2(tilt) e e^T), normal_ratio = k_N / k_L.
+    lateral_load = T sin(tilt) L^3 / (EI a0): the dead load the membrane's normal force puts on the
+    tip along +e, as a scaled static gain (a free cantilever's tip would move lateral_load / 3).
+    """
+
+    out_of_plane: float = 0.0
+    phase: float = 0.0
+    tilt: float = 0.0
+    azimuth: float = 0.0
+    normal_ratio: float = 1.0
+    lateral_load: float = 0.0
+
+    @property
+    def direction(self) -> np.ndarray:
+        """e (2,): the first principal direction in (y, z); the second is (-e_z, e_y)."""
+        return np.array([math.cos(self.azimuth), math.sin(self.azimuth)])
+
+    def principal_phi(self, phi: float) -> tuple[float, float]:
+        """(phi along e, phi across e): k_L cos^2 + k_N sin^2 and k_L, each in units of EI/L^3."""
+        s2 = math.sin(self.tilt) ** 2
+        return phi * (1.0 + (self.normal_ratio - 1.0) * s2), phi
+
+
+@dataclasses.dataclass(frozen=True)
 class Case:
     """A whole experiment. `groups` and `base` are what the solvers read."""
 
@@ -231,6 +264,7 @@ class Case:
     source: str = ""
     holder: "Holder | None" = None  # [holder]: the holder's lateral mode (models/holder.py); None = prescribed base
     pulse: "Pulse | None" = None  # [pulse]: the piezo's axial pulse driving it (set whenever holder is)
+    tilt: Tilt | None = None  # out-of-plane / tilted-membrane keys (3D); None = the paper's planar case
 
     @property
     def is_physical(self) -> bool:
@@ -379,12 +413,16 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
         if extra:
             raise CaseError(f"{where}: [{extra[0]}]: give either [scaled] or the physical tables, not both")
         groups, base, physical = _read_scaled(data, where, base_dir)
+        tilt = _read_tilt(data, where, groups, base, None)
     else:
         if "pipette" not in data:
             raise CaseError(f"{where}: [pipette]: missing (or give the groups in [scaled])")
         physical = _read_physical(data, where)
         groups = physical.groups()
         base = _read_base_physical(data, physical, where, base_dir)
+        tilt = _read_tilt(data, where, groups, base, physical)
+        if tilt is not None and tilt.tilt:  # the follower part of the normal force: zeta uses T cos(alpha)
+            groups = dataclasses.replace(groups, zeta=groups.zeta * math.cos(tilt.tilt))
 
     out = _Table("output", data.get("output", {}), where)
     periods = out.number("periods", 6.0, lo=0.0, lo_open=True, hi=1e4)
@@ -405,10 +443,13 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
     mj.done()
     holder = pulse = None
     if "holder" in data or "pulse" in data:
+        if tilt is not None:
+            raise CaseError(f"{where}: [holder]: not supported together with the 3D keys (out_of_plane / tilt): "
+                            "the holder drives the base in y only")
         holder, pulse = _read_holder_pulse(data, groups, physical, where)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
                 mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
-                holder=holder, pulse=pulse)
+                holder=holder, pulse=pulse, tilt=tilt)
 
 
 def _read_physical(data: dict[str, Any], where: str) -> Physical:
@@ -451,6 +492,7 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
         if t_ax is not None:
             raise CaseError(f"{where}: membrane.axial_force: give axial_force or [membrane.indentation], not both")
         t_ax = indentation_force(ind)
+    mb.used.update(TILT_MEMBRANE_KEYS)
     mb.done()
     if contact == "free" and t_ax:
         raise CaseError(f"{where}: membrane.axial_force: needs contact = spring or pinned (a free tip carries no load)")
@@ -468,6 +510,7 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
     if onset == "smooth" and t_on is None:
         raise CaseError(f"{where}: excitation.onset_time: missing (required for onset = smooth; accepted: > 0 s)")
     x.string("file")
+    x.used.update(TILT_EXCITATION_KEYS)
     x.done()
     return Physical(length=length, outer_diameter=do, inner_diameter=di, youngs_modulus=e_mod,
                     glass_density=rho_g, fill_material=material, fill_density=rho_f, fill_source=src,
@@ -526,6 +569,7 @@ def _read_scaled(data: dict[str, Any], where: str, base_dir: pathlib.Path | None
     kind = x.choice("kind", KINDS, "decaying_sine")
     onset = x.choice("onset", ONSETS, "impulsive")
     file = x.string("file")
+    x.used.update(TILT_EXCITATION_KEYS)
     x.done()
     if kind == "tanh_step" and step_rate is None:
         raise CaseError(f"{where}: scaled.step_rate: missing (required for kind = tanh_step; accepted: > 0, tau0/f0)")
@@ -717,3 +761,50 @@ def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, wher
     pulse = Pulse(shape=shape, width_star=width, repetition_star=rep, amplitude_star=None if peak_star else a_star,
                   peak_force_star=peak_star, peak_force_n=f_peak)
     return holder, pulse
+
+
+# ======================================================================= tilt (3D, additive)
+def planar_only(case: Case, what: str) -> None:
+    """Refuse a 3D case (Case.tilt) in a solver entry point that only knows the planar problem."""
+    if case.tilt is not None:
+        raise PipetteError(f"{what}: {case.name} is a 3D case (out_of_plane / tilt keys), not supported here; "
+                           "use `pipette trace` (analytic, numeric, mujoco) or compare/tilt.py")
+
+
+TILT_MEMBRANE_KEYS = ("tilt_deg", "tilt_azimuth_deg", "normal_stiffness")
+TILT_EXCITATION_KEYS = ("out_of_plane", "out_of_plane_phase_deg")
+
+
+def _read_tilt(data: dict[str, Any], where: str, g: Groups, base: BaseMotion, p: Physical | None) -> Tilt | None:
+    """Tilt from [excitation] out_of_plane* and [membrane] tilt_* / normal_stiffness; None when none is given."""
+    xd, md = data.get("excitation", {}), data.get("membrane", {})
+    if not any(k in xd for k in TILT_EXCITATION_KEYS) and not any(k in md for k in TILT_MEMBRANE_KEYS):
+        return None
+    x = _Table("excitation", xd, where)
+    r = x.number("out_of_plane", 0.0, lo=0.0, hi=10.0)
+    psi = x.number("out_of_plane_phase_deg", 0.0, lo=-180.0, hi=180.0)
+    if r and base.kind != "decaying_sine":
+        raise x._fail("out_of_plane", f"needs kind = decaying_sine (the out-of-plane base is a phase-shifted "
+                                      f"decaying sine), got {base.kind}")
+    if r and psi and base.onset != "smooth":
+        raise x._fail("out_of_plane_phase_deg", "a phase-shifted base with an impulsive onset jumps in position "
+                                                "at t = 0; set onset = \"smooth\" (or use 0)")
+    alpha = beta = 0.0
+    ratio, load = 1.0, 0.0
+    if any(k in md for k in TILT_MEMBRANE_KEYS):
+        m = _Table("membrane", md, where)  # only physical cases have [membrane]
+        if p.contact != "spring":
+            raise m._fail(next(k for k in TILT_MEMBRANE_KEYS if k in md), f"needs contact = spring, got {p.contact} "
+                          "(a pinned tip is held in every lateral direction: a tilt cannot couple y and z)")
+        alpha_deg = m.number("tilt_deg", 0.0, lo=0.0)
+        if alpha_deg >= 90.0:
+            raise m._fail("tilt_deg", f"{alpha_deg:g} is out of range (accepted: >= 0 and < 90)")
+        if alpha_deg and not m.has("tilt_azimuth_deg"):
+            raise m._fail("tilt_azimuth_deg", "missing (required for tilt_deg > 0: 0 = tilted in the drive plane, "
+                                              "90 = out of it; accepted: -180 to 180)")
+        beta_deg = m.number("tilt_azimuth_deg", 0.0, lo=-180.0, hi=180.0)
+        k_n = m.number("normal_stiffness", p.stiffness, lo=0.0, lo_open=True)
+        alpha, beta, ratio = math.radians(alpha_deg), math.radians(beta_deg), k_n / p.stiffness
+        load = p.axial_force * math.sin(alpha) * p.length**3 / (p.bending_stiffness * p.amplitude)
+    return Tilt(out_of_plane=r, phase=math.radians(psi), tilt=alpha, azimuth=beta, normal_ratio=ratio,
+                lateral_load=load)

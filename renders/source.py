@@ -22,8 +22,10 @@ def simulate_qpos(case, *, segments: int | None = None) -> tuple[np.ndarray, np.
     from mujoco import rollout
 
     from icsi_pipette.models import pipette, units
+    from icsi_pipette.models.case import planar_only
     from icsi_pipette.sim import drive
 
+    planar_only(case, "render")
     model = pipette.build_model(case, segments=segments)
     data = mujoco.MjData(model)
     dt = float(model.opt.timestep)

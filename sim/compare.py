@@ -8,7 +8,7 @@ import time
 from typing import Any, Sequence
 
 from icsi_pipette.compare import metrics
-from icsi_pipette.models.case import Case
+from icsi_pipette.models.case import Case, planar_only
 
 METHODS = ("numeric", "mujoco")
 
@@ -18,6 +18,7 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     """e_max, rms, peak and lag differences against compare/analytic.py for each of `methods`,
     with each run's wall time (and for MuJoCo N, dt, steps, tracking error); an overlay PNG at
     `out` if given."""
+    planar_only(case, "compare (3D: pipette study tilt)")
     from icsi_pipette.compare import analytic, numeric
     from icsi_pipette.sim import run
 

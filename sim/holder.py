@@ -47,6 +47,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
 
     linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's."""
+    case_mod.planar_only(case, "holder")
     t_wall = time.perf_counter()
     if linear is None:
         linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"

@@ -592,6 +592,9 @@ def run(sweep: Sweep, *, out_dir: str | os.PathLike, workers: int = 1, scheduler
     """
     if workers < 1:
         raise PipetteError(f"--workers {workers}: must be >= 1")
+    for pt in sweep.points:  # rows carry in-plane peaks and shear only
+        if pt.case is not None:
+            case_mod.planar_only(pt.case, f"sweep {sweep.name}")
     if scheduler is not None and workers > 1:
         raise PipetteError("--workers and --scheduler: give one (the Dask cluster has its own workers)")
     out = pathlib.Path(out_dir)
