@@ -249,6 +249,8 @@ def build_spec(case: Case, *, segments: int | None = None, design: Design | None
 
     design: a `design(case, segments=...)` already computed (skips recomputing the calibration).
     """
+    if case.tilt is not None:
+        return _build_spec_3d(case, design if design is not None else design_3d(case, segments=segments))
     g = case.groups
     des = design if design is not None else globals()["design"](case, segments=segments)
     n, dt, cal, c_model = des.segments, des.timestep, des.calibration, des.drag
@@ -343,6 +345,132 @@ def build_spec(case: Case, *, segments: int | None = None, design: Design | None
                     objname="base_slide")
     spec.add_sensor(name="base_vel", type=mujoco.mjtSensor.mjSENS_JOINTVEL, objtype=mujoco.mjtObj.mjOBJ_JOINT,
                     objname="base_slide")
+    return spec
+
+
+# ------------------------------------------------------------------------------ 3D chain (tilt variant)
+def plane_cases(case: Case) -> tuple[Case, Case]:
+    """The planar cases of the two principal bending planes of a 3D case (along e, across e):
+    phi_1 = phi (1 + (k_N/k_L - 1) sin^2 alpha), phi_2 = phi (docs/variants/tilt.md)."""
+    phis = case.tilt.principal_phi(case.groups.phi)
+    return tuple(case.replace(groups=dataclasses.replace(case.groups, phi=p), tilt=None) for p in phis)
+
+
+def design_3d(case: Case, *, segments: int | None = None) -> tuple[Design, Design]:
+    """One design per principal plane with a common N (the larger automatic one) and dt (the
+    smaller): each plane's hinges get that plane's spectrum calibration for its phi_j."""
+    cases = plane_cases(case)
+    if case.groups.tip == "pinned":
+        raise CaseError(f"{case.source or case.name}: mujoco: a 3D case with contact = pinned is not supported "
+                        "(use --method analytic or numeric)")
+    n = segments if segments is not None else max(segments_for(c) for c in cases)
+    des = [design(c, segments=n) for c in cases]
+    dt = min(d.timestep for d in des)
+    if any(d.timestep != dt for d in des):
+        des = [design(c.replace(mujoco=dataclasses.replace(c.mujoco, timestep_star=dt)), segments=n) for c in cases]
+    return des[0], des[1]
+
+
+def _build_spec_3d(case: Case, designs: tuple[Design, Design]) -> mujoco.MjSpec:
+    """The 3D chain: the planar model's holder, segments, follower load and drag, with
+
+    - two holder slides base_slide (+y, actuator drive) and base_slide_z (+z, actuator drive_z);
+    - two hinges per segment, hinge1_i (bending along e, axis x cross e) and hinge2_i (bending
+      across e, axis x cross e_perp), stiffness from each plane's calibration;
+    - site membrane_ref rotated by beta about x (local y = e, local z = e_perp) and the springs
+      membrane_spring_1 / _2 (-lam phi_j along each principal axis);
+    - membrane_load: the dead load T sin(alpha) along +e (world-fixed through the refsite),
+      force = lam p ctrl with ctrl = the model displacement per unit w* (sim/run.py sets it).
+    """
+    d1, d2 = designs
+    g = case.groups
+    cal1, cal2 = d1.calibration, d2.calibration
+    if not (np.allclose(cal1.mass, cal2.mass) and np.allclose(cal1.length, cal2.length)
+            and np.allclose(cal1.inertia, cal2.inertia)):
+        raise CaseError(f"{case.source or case.name}: the two planes' calibrations disagree on the segments")
+    n, dt, c_model = d1.segments, d1.timestep, d1.drag
+    u = units_mod.units(case)
+    e = case.tilt.direction
+    ey, ez = float(e[0]), float(e[1])
+
+    spec = mujoco.MjSpec()
+    spec.modelname = f"pipette3d_{case.name}"
+    spec.comment = units_mod.describe(case)
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    opt = spec.option
+    opt.timestep = dt
+    opt.integrator = INTEGRATOR
+    opt.gravity = [0.0, 0.0, 0.0]
+    opt.density = 0.0
+    opt.viscosity = 2.0 * c_model / (3.0 * math.pi)
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    spec.stat.extent = 1.2
+    spec.stat.center = [0.5, 0.0, 0.0]
+
+    holder = spec.worldbody.add_body(name="holder")
+    holder.explicitinertial = True
+    holder.mass = HOLDER_MASS
+    holder.ipos = [0, 0, 0]
+    holder.inertia = [HOLDER_INERTIA] * 3
+    holder.add_joint(name="base_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
+    holder.add_joint(name="base_slide_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    holder.add_geom(name="holder_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.08, 0, 0, 0, 0, 0],
+                    size=[2.0 * u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1,
+                    rgba=[0.6, 0.6, 0.65, 1.0])
+    parent = holder
+    for i in range(n):
+        b = parent.add_body(name=f"seg_{i}", pos=[0.0 if i == 0 else float(cal1.length[i - 1]), 0, 0])
+        b.explicitinertial = True
+        b.mass = float(cal1.mass[i])
+        b.ipos = [float(cal1.com[i]), 0, 0]
+        ell = math.sqrt(12 * float(cal1.inertia[i]) / float(cal1.mass[i]))
+        d = min(max(float(cal1.mass[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
+        b.inertia = [axial_inertia_for(float(cal1.mass[i]), float(cal1.inertia[i]), d),
+                     float(cal1.inertia[i]), float(cal1.inertia[i])]
+        # x cross e and x cross e_perp: a positive angle moves the distal end along +e, +e_perp
+        b.add_joint(name=f"hinge1_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -ez, ey],
+                    stiffness=float(cal1.stiffness[i]))
+        b.add_joint(name=f"hinge2_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -ey, -ez],
+                    stiffness=float(cal2.stiffness[i]))
+        b.add_geom(name=f"seg_{i}_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, float(cal1.length[i]), 0, 0],
+                   size=[u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1, rgba=[0.75, 0.85, 0.95, 0.6])
+        parent = b
+    parent.add_site(name="tip", pos=[float(cal1.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
+
+    c_holder = 3 * math.pi * opt.viscosity * math.sqrt(6 * HOLDER_INERTIA / HOLDER_MASS)
+    for name, joint in (("drive", "base_slide"), ("drive_z", "base_slide_z")):
+        drv = spec.add_actuator(name=name, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        drv.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        drv.gainprm[0] = HOLDER_MASS
+        drv.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        drv.biasprm[:3] = [0.0, -HOLDER_MASS * SERVO_OMEGA**2, -2 * HOLDER_MASS * SERVO_OMEGA + c_holder]
+
+    beta = case.tilt.azimuth
+    spec.worldbody.add_site(name="membrane_ref", pos=[1.0, 0, 0], quat=[math.cos(beta / 2), math.sin(beta / 2), 0, 0],
+                            size=[u.outer_radius, 0, 0])
+    if g.tip == "spring":
+        for j, (gear, des) in enumerate((([0, 1, 0, 0, 0, 0], d1), ([0, 0, 1, 0, 0, 0], d2)), start=1):
+            spring = spec.add_actuator(name=f"membrane_spring_{j}", target="tip", refsite="membrane_ref",
+                                       trntype=mujoco.mjtTrn.mjTRN_SITE, gear=gear)
+            spring.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            spring.gainprm[0] = 0.0
+            spring.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            spring.biasprm[:3] = [0.0, -units_mod.constants(plane_cases(case)[j - 1].groups).tip_spring, 0.0]
+    if case.tilt.lateral_load:
+        load = spec.add_actuator(name="membrane_load", target="tip", refsite="membrane_ref",
+                                 trntype=mujoco.mjtTrn.mjTRN_SITE, gear=[0, 1, 0, 0, 0, 0])
+        load.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        load.gainprm[0] = g.lam * case.tilt.lateral_load
+        load.biastype = mujoco.mjtBias.mjBIAS_NONE
+    if g.zeta:
+        axial = spec.add_actuator(name="axial_load", target="tip", trntype=mujoco.mjtTrn.mjTRN_SITE,
+                                  gear=[1, 0, 0, 0, 0, 0])
+        axial.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        axial.gainprm[0] = 0.0
+        axial.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        axial.biasprm[:3] = [-g.zeta, 0.0, 0.0]  # compressive, along the tip tangent (T cos alpha)
+    spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                    objname="tip")
     return spec
 
 

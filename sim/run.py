@@ -21,7 +21,7 @@ from mujoco import rollout
 
 from icsi_pipette.errors import SimulationError
 from icsi_pipette.models import pipette, units
-from icsi_pipette.models.case import Case
+from icsi_pipette.models.case import Case, planar_only
 from icsi_pipette.sim import drive
 from icsi_pipette.trace import Mode, Trace
 
@@ -44,6 +44,7 @@ class Run:
     w_star: np.ndarray
     base_star: np.ndarray
     meta: dict
+    w_z_star: np.ndarray | None = None  # 3D cases: (S, K) out-of-plane deflection / a0 (w_star is y)
 
 
 def _state_size(model: mujoco.MjModel) -> int:
@@ -94,6 +95,8 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     linear: displacements shrunk by units.LINEAR_SCALE (the linear PDE) or the true a0/L
     (geometric); None = pipette.KINEMATICS of the case's fidelity.
     """
+    if case.tilt is not None:
+        return _simulate_3d(case, stations=stations, segments=segments, model=model, progress=progress, linear=linear)
     return _simulate(case, stations=stations, segments=segments, model=model, progress=progress, linear=linear)[0]
 
 
@@ -222,7 +225,142 @@ def trace(case: Case, *, station: float = 1.0, segments: int | None = None, prog
     """Absolute lateral deflection w*(station, t*) on case.time_grid() from the MuJoCo chain."""
     run = simulate(case, stations=(station,), segments=segments, progress=progress, linear=linear)
     return Trace(method="mujoco", station=station, t_star=run.t_star, w_star=run.w_star[:, 0],
-                 base_star=run.base_star, meta=run.meta)
+                 base_star=run.base_star, meta=run.meta,
+                 w_z_star=None if run.w_z_star is None else run.w_z_star[:, 0])
+
+
+# ------------------------------------------------------------------------------ 3D chain (tilt variant)
+def positions(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -> np.ndarray:
+    """Exact 3D kinematics: world positions (T, K, 3) of the material points at arc lengths
+    `stations` (K,), from the segment frames of FULLPHYSICS states (T, nstate) (mj_kinematics)."""
+    n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+    h = np.array([model.body(f"seg_{i + 1}").pos[0] for i in range(n - 1)] + [model.site("tip").pos[0]])
+    s_nodes = np.concatenate([[0.0], np.cumsum(h)])
+    seg = [int(np.clip(np.searchsorted(s_nodes, s, side="right") - 1, 0, n - 1)) for s in stations]
+    bodies = [model.body(f"seg_{i}").id for i in seg]
+    offset = np.asarray(stations) - s_nodes[seg]
+    data = mujoco.MjData(model)
+    out = np.empty((len(states), len(stations), 3))
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    for j, st in enumerate(states):
+        mujoco.mj_setState(model, data, st, spec_state)
+        mujoco.mj_kinematics(model, data)
+        out[j] = data.xpos[bodies] + offset[:, None] * data.xmat[bodies].reshape(-1, 3, 3)[:, :, 0]
+    return out
+
+
+def static_start(model: mujoco.MjModel, amplitude: float, *, iterations: int = 4) -> np.ndarray:
+    """qpos of the chain's static equilibrium under the dead load membrane_load (holder at 0, at rest):
+    Newton on the hinge rows of qfrc_passive + qfrc_actuator, Jacobian by central differences."""
+    data = mujoco.MjData(model)
+    hinges = [i for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
+    qa = np.array([model.jnt_qposadr[i] for i in hinges])
+    va = np.array([model.jnt_dofadr[i] for i in hinges])
+    i_load = model.actuator("membrane_load").id
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        mujoco.mj_resetData(model, data)
+        data.qpos[qa] = q
+        data.ctrl[i_load] = amplitude
+        mujoco.mj_forward(model, data)
+        return (data.qfrc_passive + data.qfrc_actuator)[va].copy()
+
+    q = np.zeros(len(qa))
+    eps = 1e-4 * amplitude
+    for _ in range(iterations):
+        r = residual(q)
+        jac = np.empty((len(q), len(q)))
+        for k in range(len(q)):
+            dq = np.zeros(len(q))
+            dq[k] = eps
+            jac[:, k] = (residual(q + dq) - residual(q - dq)) / (2 * eps)
+        q = q - np.linalg.solve(jac, r)
+    qpos = model.qpos0.copy()
+    qpos[qa] = q
+    return qpos
+
+
+def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None, model: mujoco.MjModel | None,
+                 progress: bool | None, linear: bool | None) -> Run:
+    """simulate() for a 3D case (models/pipette.py's 3D chain): two drives (y: the case's base,
+    z: out_of_plane x the phase-shifted base), the chain starting at rest in its static equilibrium
+    under the dead load; w_star (y) and w_z_star (z) from exact kinematics."""
+    t0 = time.perf_counter()
+    if linear is None:
+        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
+    stations = np.asarray(stations, dtype=float)
+    if np.any((stations < 0) | (stations > 1)):
+        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
+    cal_name = "given model"
+    if model is None:
+        des = pipette.design_3d(case, segments=segments)
+        cal_name = " | ".join(f"plane {j}: {d.calibration.source}" for j, d in enumerate(des, start=1))
+        model = pipette.build_model(case, design=des)
+    dt = float(model.opt.timestep)
+    amp = units.units(case, linear=linear).amplitude
+    mass_b, omega_s = drive.drive_parameters(model)
+    t_out = case.time_grid()
+    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
+    ratio = pipette.output_interval(case) / dt
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise SimulationError(f"{case.name}: a 3D run needs a timestep dividing the output interval "
+                              f"{pipette.output_interval(case):g} (mujoco.timestep_star = {dt:g})")
+    stride = int(round(ratio))
+    tl = case.tilt
+    base_z = dataclasses.replace(case.base, phase=tl.phase)
+    drives = ((model.actuator("drive").id, case.base, amp, model.joint("base_slide").qposadr[0]),
+              (model.actuator("drive_z").id, base_z, amp * tl.out_of_plane, model.joint("base_slide_z").qposadr[0]))
+    data = mujoco.MjData(model)
+    if tl.lateral_load:
+        data.qpos[:] = static_start(model, amp)
+    mujoco.mj_forward(model, data)
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(_state_size(model))
+    mujoco.mj_getState(model, data, state, spec_state)
+    kept = [state.copy()]
+    track = [0.0, 0.0]
+    bar = None
+    if _show_progress(steps, progress):
+        from tqdm import tqdm
+
+        bar = tqdm(total=steps, unit="step", desc=f"mujoco {case.name}", leave=False)
+    done = 0
+    while done < steps:
+        k = min(CHUNK, steps - done)
+        ctrl = np.zeros((k, model.nu))
+        for i_act, base, a, _ in drives:
+            ctrl[:, i_act] = drive.controls(base, timestep=dt, steps=k, amplitude=a, servo_omega=omega_s, start=done)
+        if tl.lateral_load:
+            ctrl[:, model.actuator("membrane_load").id] = amp
+        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
+        states = states[0]
+        if not np.all(np.isfinite(states)):
+            raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} (dt = {dt:g}): "
+                                  "the run diverged")
+        check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        n_idx = done + 1 + np.arange(k)
+        for j, (_, base, a, adr) in enumerate(drives):
+            ref = drive.references(base, timestep=dt, steps=n_idx, amplitude=a)
+            track[j] = max(track[j], float(np.max(np.abs(states[:, 1 + adr] - ref))) / amp)
+        kept.extend(states[n_idx % stride == 0])
+        state = states[-1].copy()
+        done += k
+        if bar is not None:
+            bar.update(k)
+    if bar is not None:
+        bar.close()
+    kept = np.asarray(kept)[np.rint(t_out / (stride * dt)).astype(int)]
+    if max(track) > TRACKING_LIMIT:
+        raise SimulationError(f"{case.name}: the holder missed the base history by {max(track):.3g} a0 "
+                              f"(limit {TRACKING_LIMIT:g} a0) at dt = {dt:g}")
+    pos = positions(kept, model, stations)
+    meta = {"segments": sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_")),
+            "timestep_star": dt, "calibration": cal_name, "steps": steps, "tracking_error": track[0],
+            "tracking_error_z": track[1], "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
+            "kinematics": "linear" if linear else "geometric", "model_amplitude": amp, "holder_mass": mass_b,
+            "servo_omega": omega_s, "chain": "3D (two principal hinges per segment)", "wall_s": time.perf_counter() - t0}
+    return Run(t_star=t_out, stations=stations, w_star=pos[:, :, 1] / amp,
+               base_star=kept[:, 1 + drives[0][3]] / amp, meta=meta, w_z_star=pos[:, :, 2] / amp)
 
 
 # ------------------------------------------------------------------------------ modes
@@ -272,6 +410,7 @@ def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete:
     Euler run shows: the continuous mode whose exact roots are the roots of the Euler step of
     (omega_n, c_n) (`_euler_equivalent`); damping ratio = kappa_n / (2 omega_n).
     """
+    planar_only(case, "mujoco modes (3D: each principal plane, models/pipette.py plane_cases)")
     model = locked_model(case, segments=segments)
     dt = float(model.opt.timestep)
     a_q, a_v = linearise(model)
@@ -296,6 +435,7 @@ def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete:
 # ------------------------------------------------------------------------------ derived outputs
 def profiles(case: Case, x: np.ndarray, *, segments: int | None = None, progress: bool | None = None) -> np.ndarray:
     """w*(x_p, t_s): (S, P) on case.time_grid() for stations x (P,) in [0, 1] (one run)."""
+    planar_only(case, "mujoco profiles (3D: simulate gives w_star and w_z_star)")
     x = np.atleast_1d(np.asarray(x, dtype=float))
     return simulate(case, stations=x, segments=segments, progress=progress).w_star
 
@@ -311,6 +451,7 @@ def shear_force(case: Case, *, segments: int | None = None) -> dict:
     """
     from icsi_pipette.errors import PipetteError
 
+    planar_only(case, "mujoco shear_force (3D: compare/tilt.py shear_force on the traces)")
     tip = case.groups.tip
     if tip not in ("spring", "pinned"):
         raise PipetteError(f"shear_force --method mujoco: tip = {tip} carries no shear (accepted: tip = spring or pinned)")
