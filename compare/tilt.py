@@ -173,3 +173,15 @@ def shear_force(case: Case, w_y: np.ndarray, w_z: np.ndarray) -> dict[str, np.nd
     dead = p.axial_force * math.sin(t.tilt) if p is not None else 0.0
     return {"y": scale * ku[..., 0], "z": scale * ku[..., 1], "magnitude": scale * np.hypot(ku[..., 0], ku[..., 1]),
             "dead_load": dead, "unit": "N" if p is not None else "k_L a0"}
+
+
+def variant(name: str, *, membrane: dict[str, Any] | None = None, excitation: dict[str, Any] | None = None,
+            output: dict[str, Any] | None = None) -> Case:
+    """A bundled physical case with tilt keys added to its tables (validated as a case file would be)."""
+    from icsi_pipette.models import case as case_mod
+
+    data = case_mod.read_toml(case_mod.resolve(name))
+    for table, extra in (("membrane", membrane), ("excitation", excitation), ("output", output)):
+        if extra:
+            data.setdefault(table, {}).update(extra)
+    return case_mod.from_dict(data, where=f"{name} + tilt keys", name=f"{name}_tilt")
