@@ -108,7 +108,7 @@ def plot(data: dict[str, Any], path: pathlib.Path) -> None:
     from icsi_pipette.trace import atomic_write
 
     fills, alphas = data["fills"], np.array(data["alphas"])
-    fig, ax = plt.subplots(2, 3, figsize=(13, 7.5))
+    fig, ax = plt.subplots(2, 3, figsize=(11, 6.5))
     styles = {"empty": "-", "mercury": "--"}
     for f in fills:
         for q in data["ratios"]:
@@ -122,12 +122,14 @@ def plot(data: dict[str, Any], path: pathlib.Path) -> None:
                       label=f"{f}: static part (k_N/k_L = {data['ratios'][-1]:g})")
         ax[0, 1].axhline(data["baseline"][f]["peak_w_y"], color="grey", ls=styles[f], lw=0.8)
         ax[0, 2].axhline(data["baseline"][f]["peak_F_N"] * 1e6, color="grey", ls=styles[f], lw=0.8)
-    ax[0, 0].set_ylabel("max|w_z(1)| / max|w_y(1)|  (about the static offset)")
-    ax[0, 1].set_ylabel("max |w_y(1) - static| / a0  (grey: planar baseline)")
-    ax[0, 2].set_ylabel("max |F| = |K u(1)| [uN]  (grey: planar baseline)")
-    for a in ax[0]:
-        a.set_xlabel(f"membrane tilt alpha [deg] (azimuth {AZIMUTH:g} deg)")
+    for a, title, ylabel in ((ax[0, 0], "out-of-plane / in-plane tip amplitude", "max|dw_z(1)| / max|dw_y(1)|"),
+                             (ax[0, 1], "in-plane tip amplitude (grey: planar)", "max|dw_y(1)| / a0"),
+                             (ax[0, 2], "peak |K u(1)| (black: static, grey: planar)", "shear force [uN]")):
+        a.set_title(title, fontsize=9)
+        a.set_ylabel(ylabel)
+        a.set_xlabel(f"membrane tilt alpha [deg], beta = {AZIMUTH:g} deg")
         a.grid(alpha=0.3)
+    ax[0, 0].text(0.02, 0.97, "dw = w - static offset", transform=ax[0, 0].transAxes, fontsize=7, va="top")
     ax[0, 0].legend(fontsize=7)
     ax[0, 2].legend(fontsize=6)
     f = fills[0]
@@ -157,8 +159,15 @@ def plot(data: dict[str, Any], path: pathlib.Path) -> None:
     a.legend(fontsize=7)
     a.grid(alpha=0.3)
     fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=100, format="png")
     plt.close(fig)
+    img = Image.open(buf).convert("RGB").quantize(colors=64)  # a palette PNG: the committed figure stays < 150 kB
+    atomic_write(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
 
 
 def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
