@@ -26,7 +26,7 @@ ORBIT_TILT = {"tilt_deg": 30.0, "tilt_azimuth_deg": 45.0}
 ORBIT_RATIO = 5.0
 ECCENTRIC = {"out_of_plane": 0.2, "out_of_plane_phase_deg": 90.0, "onset": "smooth"}
 ONSET_PERIODS = 0.5  # smooth onset time in forcing periods (eccentric orbit)
-QUICK_OUTPUT = {"periods": 3.0, "samples": 1501}  # --quick: half the run, the same output step
+QUICK_OUTPUT = {"periods": 2.0, "samples": 1001}  # --quick: a third of the run, the same output step
 
 
 def _tilted(fill: str, alpha: float, ratio: float, output: dict | None) -> Case:

@@ -19,6 +19,9 @@ models/units.py's: tip length 1, mass per length 1, time 1/f0.
                so only the lateral and out-of-plane positions are held)
     sensors    tip_pos (framepos of tip), base_pos, base_vel
 
+A 3D case (Case.tilt: out-of-plane base, tilted membrane) gets `_build_spec_3d` instead: two
+hinges per segment along the membrane's principal axes, y and z drives (docs/variants/tilt.md).
+
 The chain is straight along +x at qpos0; motion is in the x-y plane. Fluid damping c acts on the
 absolute velocity through MuJoCo's inertia-box viscous model (density 0): each body gets the force
 -3 pi mu d v_com and the torque -pi mu d^3 omega, d the mean side of its inertia box (checked in
@@ -38,7 +41,7 @@ import numpy as np
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import units as units_mod
-from icsi_pipette.models.case import Case, Groups
+from icsi_pipette.models.case import Case, Groups, planar_only
 
 SEGMENTS = {"default": 16, "high": 32}  # N per fidelity (docs/MUJOCO.md, section 6)
 # kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
@@ -222,6 +225,7 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     The automatic dt starts from the plain chain; a calibration that raises omega_max shortens it
     (and is redone at the new dt) until dt <= STABILITY_MARGIN x the calibrated chain's limit.
     """
+    planar_only(case, "pipette.design (3D: design_3d)")
     g = case.groups
     n = segments_for(case, segments)
     dt = timestep_for(case, n)
@@ -244,12 +248,16 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     return Design(segments=n, timestep=dt, calibration=cal, omega_max=omega_max, stable_limit=limit, drag=c_model)
 
 
-def build_spec(case: Case, *, segments: int | None = None, design: Design | None = None) -> mujoco.MjSpec:
+def build_spec(case: Case, *, segments: int | None = None,
+               design: Design | tuple[Design, Design] | None = None) -> mujoco.MjSpec:
     """The pipette model of `case` (a pure function of the case): names as in the module docstring.
 
-    design: a `design(case, segments=...)` already computed (skips recomputing the calibration).
+    design: a `design(case, segments=...)` already computed (skips recomputing the calibration);
+    for a 3D case (case.tilt) the pair `design_3d(case)` and the 3D chain (`_build_spec_3d`).
     """
     if case.tilt is not None:
+        if isinstance(design, Design):
+            raise CaseError(f"{case.source or case.name}: a 3D case needs design_3d(case), one design per plane")
         return _build_spec_3d(case, design if design is not None else design_3d(case, segments=segments))
     g = case.groups
     des = design if design is not None else globals()["design"](case, segments=segments)
@@ -474,7 +482,8 @@ def _build_spec_3d(case: Case, designs: tuple[Design, Design]) -> mujoco.MjSpec:
     return spec
 
 
-def build_model(case: Case, *, segments: int | None = None, design: Design | None = None) -> mujoco.MjModel:
+def build_model(case: Case, *, segments: int | None = None,
+                design: Design | tuple[Design, Design] | None = None) -> mujoco.MjModel:
     return build_spec(case, segments=segments, design=design).compile()
 
 

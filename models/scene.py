@@ -27,7 +27,7 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.models.case import Case
+from icsi_pipette.models.case import Case, planar_only
 
 SCENE_XML = pathlib.Path(__file__).with_name("scene.xml")
 PREFIX = "pipette/"
@@ -183,6 +183,7 @@ def build_scene_spec(case: Case, *, pipette: mujoco.MjSpec | None = None, width:
     pipette: the pipette model spec (default: models.pipette.build_spec(case)). depth: indentation
     depth / oocyte diameter for contact cases (default 0.65, Fig. 6); ignored for a free tip.
     """
+    planar_only(case, "render scene")
     if pipette is None:
         from icsi_pipette.models import pipette as pipette_model
 

@@ -69,17 +69,32 @@ def test_refused_combinations():
 
 def test_planar_entry_points_refuse_a_3d_case():
     c = tilt.variant("fig6_empty", membrane=COUPLED, output=SHORT)
+    from icsi_pipette.models import scene
     from icsi_pipette.sim import compare
 
     for call in (lambda: analytic.profiles(c, [1.0]), lambda: analytic.spectrum(c), lambda: analytic.modes(c),
                  lambda: analytic.shear_force(c), lambda: numeric.modes(c), lambda: numeric.profiles(c, [1.0]),
                  lambda: run.modes(c), lambda: run.profiles(c, [1.0]), lambda: run.shear_force(c),
-                 lambda: compare.compare_case(c)):
+                 lambda: compare.compare_case(c), lambda: pipette.design(c), lambda: scene.build_scene_spec(c)):
         with pytest.raises(PipetteError, match="3D case"):
             call()
     pinned = tilt.variant("fig6_empty", membrane={"contact": "pinned"}, excitation={"out_of_plane": 0.1})
     with pytest.raises(CaseError, match="contact = pinned is not supported"):
         pipette.build_spec(pinned)
+
+
+def test_3d_model_is_named_and_exports(tmp_path):
+    import mujoco
+
+    c = tilt.variant("fig6_empty", membrane=COUPLED, output=SHORT)
+    pipette.export_mjcf(c, tmp_path / "m.xml")
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "m.xml"))
+    n = m.nbody - 2  # world, holder
+    assert {m.actuator(i).name for i in range(m.nu)} == {"drive", "drive_z", "membrane_spring_1", "membrane_spring_2",
+                                                         "membrane_load", "axial_load"}
+    assert m.njnt == 2 + 2 * n and m.joint(f"hinge1_{n - 1}").type == mujoco.mjtJoint.mjJNT_HINGE
+    # hinge1 bends along e = (cos 45, sin 45): its axis is x cross e
+    assert np.allclose(m.joint("hinge1_0").axis, [0, -math.sqrt(0.5), math.sqrt(0.5)])
 
 
 # ------------------------------------------------------------------------------ reference
