@@ -15,14 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette.compare import tilt
+from icsi_pipette.compare import analytic, tilt
+from icsi_pipette.models import case as case_mod
 from icsi_pipette.models.case import Case
 
 FILLS = ("empty", "mercury")
 ALPHAS = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
 RATIOS = (1.0, 2.0, 5.0)  # k_N / k_L
 AZIMUTH = 45.0
-ORBIT_TILT = {"tilt_deg": 30.0, "tilt_azimuth_deg": 45.0}
+ORBIT_ALPHA = 30.0  # the tilted orbit: alpha [deg] at AZIMUTH with k_N = ORBIT_RATIO k_L
 ORBIT_RATIO = 5.0
 ECCENTRIC = {"out_of_plane": 0.2, "out_of_plane_phase_deg": 90.0, "onset": "smooth"}
 ONSET_PERIODS = 0.5  # smooth onset time in forcing periods (eccentric orbit)
@@ -31,7 +32,7 @@ QUICK_OUTPUT = {"periods": 2.0, "samples": 1001}  # --quick: a third of the run,
 
 def _tilted(fill: str, alpha: float, ratio: float, output: dict | None) -> Case:
     base = f"fig6_{fill}"
-    k_l = tilt.variant(base, membrane={"tilt_deg": 0.0}).physical.stiffness
+    k_l = case_mod.load(base).physical.stiffness
     return tilt.variant(base, membrane={"tilt_deg": alpha, "tilt_azimuth_deg": AZIMUTH, "normal_stiffness": ratio * k_l},
                         output=output)
 
@@ -50,7 +51,7 @@ def _metrics(c: Case) -> dict[str, float]:
 
 
 def _orbit(c: Case) -> dict[str, Any]:
-    from icsi_pipette.sim import run
+    from icsi_pipette.sim import run  # MuJoCo loads only here
 
     r = tilt.solve(c, np.ones(1))
     t0 = time.perf_counter()
@@ -72,18 +73,13 @@ def compute(*, quick: bool = False) -> dict[str, Any]:
     output = QUICK_OUTPUT if quick else None
     sweep = {f: {q: [_metrics(_tilted(f, a, q, output)) for a in alphas] for q in ratios} for f in fills}
     baseline = {}
-    for f in fills:
-        from icsi_pipette.compare import analytic
-        from icsi_pipette.models import case as case_mod
-
-        c = tilt.variant(f"fig6_{f}", output=output) if quick else case_mod.load(f"fig6_{f}")
-        w = analytic.trace(c).w_star
-        baseline[f] = {"peak_w_y": float(np.max(np.abs(w))), "peak_F_N": float(c.physical.stiffness * c.physical.amplitude
-                                                                               * np.max(np.abs(w)))}
     orbits = {}
     for f in fills:
-        f0 = tilt.variant(f"fig6_{f}", membrane={"tilt_deg": 0.0}).physical.frequency
-        orbits[f"{f}_tilted"] = _orbit(_tilted(f, ORBIT_TILT["tilt_deg"], ORBIT_RATIO, output))
+        c = tilt.variant(f"fig6_{f}", output=output)  # no tilt keys: the planar fig6 case
+        peak = float(np.max(np.abs(analytic.trace(c).w_star)))
+        baseline[f] = {"peak_w_y": peak, "peak_F_N": float(c.physical.stiffness * c.physical.amplitude * peak)}
+        f0 = c.physical.frequency
+        orbits[f"{f}_tilted"] = _orbit(_tilted(f, ORBIT_ALPHA, ORBIT_RATIO, output))
         orbits[f"{f}_eccentric"] = _orbit(tilt.variant(f"fig6_{f}", output=output,
                                                        excitation={**ECCENTRIC, "onset_time": ONSET_PERIODS / f0}))
     return {"alphas": alphas, "ratios": ratios, "fills": fills, "sweep": sweep, "baseline": baseline,
@@ -133,7 +129,8 @@ def plot(data: dict[str, Any], path: pathlib.Path) -> None:
     ax[0, 0].legend(fontsize=7)
     ax[0, 2].legend(fontsize=6)
     f = fills[0]
-    for k, (key, title) in enumerate(((f"{f}_tilted", f"fig6_{f}: alpha 30, beta 45, k_N = {ORBIT_RATIO:g} k_L"),
+    for k, (key, title) in enumerate(((f"{f}_tilted", f"fig6_{f}: alpha {ORBIT_ALPHA:g}, beta {AZIMUTH:g}, "
+                                                      f"k_N = {ORBIT_RATIO:g} k_L"),
                                       (f"{f}_eccentric", f"fig6_{f}: base orbit r 0.2, psi 90 deg (smooth)"))):
         o = data["orbits"][key]
         a = ax[1, k]

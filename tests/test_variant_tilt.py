@@ -155,6 +155,10 @@ def test_3d_chain_reduces_to_the_planar_chain_and_is_isotropic():
     # (measured 5e-11 and 4e-10 of the peak: the two hinges of a segment commute to second order)
     assert np.max(np.abs(rot.w_star - planar.w_star)) < 1e-8 * peak
     assert np.max(np.abs(rot.w_z_star)) < 1e-8 * peak
+    diag = run.trace(tilt.variant("fig6_empty", excitation={"out_of_plane": 1.0}, output=SHORT), linear=True)
+    # b_z = b_y: the z drive and z hinges give the y drive's trace (measured 1.5e-9 of the peak)
+    assert np.max(np.abs(diag.w_z_star - diag.w_star)) < 1e-7 * peak
+    assert np.max(np.abs(diag.w_star - planar.w_star)) < 1e-7 * peak
 
 
 def test_3d_chain_matches_the_reference_on_a_coupled_case():
