@@ -559,10 +559,17 @@ def _check_station(x: float) -> float:
     return x
 
 
+def _check_linear(case: Case) -> None:
+    """The modal (Duhamel) solution needs a linear PDE; modes() stays: the drag's slope is 0 at rest."""
+    if case.drag is not None:
+        raise PipetteError("analytic: nonlinear drag has no modal solution; use --method numeric")
+
+
 def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_station: float,
            time_method: str | None = None):
     """w(x_p, t_s) (S, P) and meta. count None: at least MIN_MODES, raised until the truncation
     estimate at ref_station is below TRUNCATION_TOL of the peak (at most MAX_MODES)."""
+    _check_linear(case)
     g, base = case.groups, case.base
     t = case.time_grid()
     if t.size < 2:
@@ -654,6 +661,7 @@ def step_response(groups: Groups, x: np.ndarray, t: np.ndarray, *, count: int = 
 def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dict[str, np.ndarray]:
     """Per mode n (count,): omega, omega/omega_1, and the amplitude max_t |gamma_n X_n(1) R_n(t)| of
     that mode's contribution to the tip trace (Figs. 3b-c, 4d-e; in units of a0)."""
+    _check_linear(case)
     g = case.groups
     e = eigen(g, count)
     coeff = e.coefficients(projection)
@@ -684,6 +692,7 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     scaled cases in units of k_L a0 (spring) or EI a0/L^3 (pinned), named in "unit".
     Returns {"t_star" (S,), "force" (S,), "unit", "meta"}.
     """
+    _check_linear(case)
     g, p = case.groups, case.physical
     t = case.time_grid()
     if g.tip == "free":

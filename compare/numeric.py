@@ -429,6 +429,8 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
     integrator: auto | exact (decaying sine, impulsive onset only) | polynomial.
     """
     t_wall = time.perf_counter()
+    if case.drag is not None:
+        raise PipetteError(f"{case.name}: numeric.solve is the linear path; nonlinear drag: compare/nonlinear.py")
     ne, p = _resolution(elements, degree)
     d = assemble(case.groups, ne, p)
     g, base, t = case.groups, case.base, case.time_grid()
@@ -469,7 +471,12 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
 
 # ------------------------------------------------------------------------------ public
 def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degree: int | None = None) -> Trace:
-    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,)."""
+    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,). Nonlinear drag
+    (Case.drag): compare/nonlinear.py, on its own default resolution."""
+    if case.drag is not None:
+        from icsi_pipette.compare import nonlinear
+
+        return nonlinear.trace(case, station=station, elements=elements, degree=degree)
     w, meta = solve(case, np.array([station]), elements=elements, degree=degree)
     t = case.time_grid()
     return Trace(method="numeric", station=float(station), t_star=t, w_star=w[:, 0],
@@ -477,5 +484,9 @@ def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degr
 
 
 def profiles(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int | None = None) -> np.ndarray:
-    """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,)."""
+    """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,) (nonlinear drag: compare/nonlinear.py)."""
+    if case.drag is not None:
+        from icsi_pipette.compare import nonlinear
+
+        return nonlinear.profiles(case, x, elements=elements, degree=degree)
     return solve(case, np.asarray(x, dtype=float), elements=elements, degree=degree)[0]

@@ -208,6 +208,57 @@ class Physical:
         )
 
 
+DRAG_LAWS = ("linear", "nonlinear")
+
+
+@dataclasses.dataclass(frozen=True)
+class Drag:
+    """medium.drag = "nonlinear": the quasi-steady drag of eqs. (13)-(14) per unit length,
+
+        F_D(U) = rho D U|U| / 2 + 5 rho D Re^(-2/3) U|U| = C2 U|U| + C43 |U|^(1/3) U,
+
+    Re = rho |U| D / mu, so C2 = rho D / 2 and C43 = 5 rho^(1/3) D^(1/3) mu^(2/3) (SI). Scaled with
+    U = a0 f0 w*_t and forces per rhoA a0 f0^2 (docs/variants/drag.md):
+    f(v) = quadratic_star v|v| + power_star |v|^(1/3) v, the load term added to w*_tt.
+    """
+
+    density: float  # rho [kg/m^3]
+    viscosity: float  # mu [Pa s]
+    diameter: float  # D [m]
+    quadratic_star: float  # C2 a0 / rhoA
+    power_star: float  # C43 a0^(1/3) f0^(-2/3) / rhoA
+
+    @property
+    def quadratic(self) -> float:
+        """C2 = rho D / 2 [kg/m^2]."""
+        return self.density * self.diameter / 2
+
+    @property
+    def power(self) -> float:
+        """C43 = 5 rho^(1/3) D^(1/3) mu^(2/3) [SI: N s^(4/3) m^(-7/3)]."""
+        return 5.0 * (self.density * self.diameter) ** (1 / 3) * self.viscosity ** (2 / 3)
+
+    def force(self, u):
+        """F_D(U) [N/m] at the lateral velocity U [m/s] (same shape)."""
+        u = np.asarray(u, dtype=float)
+        a = np.abs(u)
+        return self.quadratic * u * a + self.power * np.cbrt(a) * u
+
+    def scaled(self, v) -> tuple[np.ndarray, np.ndarray]:
+        """(f(v), df/dv) of the scaled law at scaled velocities v = w*_t (same shape)."""
+        v = np.asarray(v, dtype=float)
+        a = np.abs(v)
+        c = np.cbrt(a)
+        return (self.quadratic_star * v * a + self.power_star * c * v,
+                2 * self.quadratic_star * a + (4 / 3) * self.power_star * c)
+
+    def equivalent_c(self, u0: float) -> float:
+        """The linear c [kg/(m s)] dissipating the same energy per cycle as F_D at U = U0 sin(w t)
+        (harmonic balance): (8 / (3 pi)) C2 U0 + (2 G(5/3) / (sqrt(pi) G(13/6))) C43 U0^(1/3)."""
+        g = 2 * math.gamma(5 / 3) / (math.sqrt(math.pi) * math.gamma(13 / 6))
+        return 8 / (3 * math.pi) * self.quadratic * u0 + g * self.power * u0 ** (1 / 3)
+
+
 @dataclasses.dataclass(frozen=True)
 class MujocoSettings:
     """The [mujoco] table: discretisation of the MuJoCo chain (issue 3 gives the meaning)."""
@@ -231,6 +282,7 @@ class Case:
     source: str = ""
     holder: "Holder | None" = None  # [holder]: the holder's lateral mode (models/holder.py); None = prescribed base
     pulse: "Pulse | None" = None  # [pulse]: the piezo's axial pulse driving it (set whenever holder is)
+    drag: Drag | None = None  # medium.drag = "nonlinear" (eqs. 13-15); None = the paper's linear c
 
     @property
     def is_physical(self) -> bool:
@@ -374,15 +426,19 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
     meta.done()
 
     physical_given = [t for t in _PHYSICAL_TABLES if t in data]
+    drag = None
     if "scaled" in data:
         extra = [t for t in physical_given if t != "excitation"]
+        if isinstance(data.get("medium"), dict) and data["medium"].get("drag", "linear") != "linear":
+            raise CaseError(f"{where}: medium.drag: a [scaled] case cannot use drag = nonlinear "
+                            "(the law needs a0, f0 and D in SI: give the physical tables)")
         if extra:
             raise CaseError(f"{where}: [{extra[0]}]: give either [scaled] or the physical tables, not both")
         groups, base, physical = _read_scaled(data, where, base_dir)
     else:
         if "pipette" not in data:
             raise CaseError(f"{where}: [pipette]: missing (or give the groups in [scaled])")
-        physical = _read_physical(data, where)
+        physical, drag = _read_physical(data, where)
         groups = physical.groups()
         base = _read_base_physical(data, physical, where, base_dir)
 
@@ -404,14 +460,17 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
         dt_star = dt_s * physical.frequency
     mj.done()
     holder = pulse = None
+    if drag is not None and ("holder" in data or "pulse" in data):
+        raise CaseError(f"{where}: medium.drag = nonlinear: not supported together with [holder]/[pulse] "
+                        "(the holder run has no drag hook; use the prescribed base)")
     if "holder" in data or "pulse" in data:
         holder, pulse = _read_holder_pulse(data, groups, physical, where)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
                 mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
-                holder=holder, pulse=pulse)
+                holder=holder, pulse=pulse, drag=drag)
 
 
-def _read_physical(data: dict[str, Any], where: str) -> Physical:
+def _read_physical(data: dict[str, Any], where: str) -> tuple[Physical, Drag | None]:
     p = _Table("pipette", data["pipette"], where)
     length = p.number("length", required=True, lo=0.0, lo_open=True)
     do = p.number("outer_diameter", required=True, lo=0.0, lo_open=True)
@@ -436,7 +495,19 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
     f.done()
 
     m = _Table("medium", data.get("medium", {}), where)
+    law = m.choice("drag", DRAG_LAWS, "linear")
     c = m.number("damping", 0.0, lo=0.0)
+    drag_si = None
+    if law == "nonlinear":
+        if c:
+            raise m._fail("damping", f"{c:g}: not used with drag = nonlinear (the drag law replaces c; leave it out or 0)")
+        drag_si = (m.number("fluid_density", 1000.0, lo=0.0, lo_open=True, hi=1e5),
+                   m.number("fluid_viscosity", 1e-3, lo=0.0, lo_open=True, hi=1e3),
+                   m.number("drag_diameter", None, lo=0.0, lo_open=True, hi=1e-2))
+    else:
+        for key in ("fluid_density", "fluid_viscosity", "drag_diameter"):
+            if m.has(key):
+                raise m._fail(key, "only with drag = \"nonlinear\" (the linear law uses damping = c)")
     m.done()
 
     mb = _Table("membrane", data.get("membrane", {}), where)
@@ -469,11 +540,19 @@ def _read_physical(data: dict[str, Any], where: str) -> Physical:
         raise CaseError(f"{where}: excitation.onset_time: missing (required for onset = smooth; accepted: > 0 s)")
     x.string("file")
     x.done()
-    return Physical(length=length, outer_diameter=do, inner_diameter=di, youngs_modulus=e_mod,
+    physical = Physical(length=length, outer_diameter=do, inner_diameter=di, youngs_modulus=e_mod,
                     glass_density=rho_g, fill_material=material, fill_density=rho_f, fill_source=src,
                     damping=c, contact=contact, stiffness=k if contact == "spring" else 0.0,
                     axial_force=t_ax or 0.0, membrane_viscosity=mu, amplitude=a0, frequency=f0,
                     decay_rate=eps, step_rate=tau0 or 0.0, onset_time=t_on or 0.0)
+    if drag_si is None:
+        return physical, None
+    rho, mu, d = drag_si
+    d = do if d is None else d
+    rho_a = physical.mass_per_length
+    drag = Drag(density=rho, viscosity=mu, diameter=d, quadratic_star=0.0, power_star=0.0)
+    return physical, dataclasses.replace(drag, quadratic_star=drag.quadratic * a0 / rho_a,
+                                         power_star=drag.power * a0 ** (1 / 3) * f0 ** (-2 / 3) / rho_a)
 
 
 def indentation_force(t: _Table) -> float:

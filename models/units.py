@@ -146,3 +146,23 @@ def tip_reaction(case: Case, w3_star):
     """Pinned-tip reaction [N] = (EI a0 / L^3) w*'''(1, t), same shape as w3_star."""
     p = _si(case)
     return p.bending_stiffness * p.amplitude / p.length**3 * np.asarray(w3_star)
+
+
+# ------------------------------------------------------------------- nonlinear drag (Case.drag)
+def physical_velocity(case: Case, v_model, *, linear: bool = False):
+    """Lateral velocity U [m/s] of a model velocity (model lengths per unit t*): U = a0 f0 v / amplitude,
+    amplitude = units(case, linear=linear).amplitude (the model displacement per unit w*)."""
+    p = _si(case)
+    return p.amplitude * p.frequency * np.asarray(v_model) / units(case, linear=linear).amplitude
+
+
+def model_drag(case: Case, v_model, *, linear: bool = False):
+    """Drag force per model length at model velocities v_model (same shape), model units: the PDE's
+    amplitude x f*(v / amplitude), f* = F_D(U) / (rhoA a0 f0^2) (Case.drag); geometric kinematics
+    (amplitude a0/L) make it F_D(U) / (rhoA L f0^2), the true force in model units."""
+    if case.drag is None:
+        raise PipetteError(f"{case.name}: model_drag needs medium.drag = nonlinear")
+    p = _si(case)
+    amp = units(case, linear=linear).amplitude
+    return amp * case.drag.force(physical_velocity(case, v_model, linear=linear)) / (
+        p.mass_per_length * p.amplitude * p.frequency**2)

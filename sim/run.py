@@ -28,6 +28,7 @@ from icsi_pipette.trace import Mode, Trace
 CHUNK = 20_000  # steps per rollout call: bounds memory, paces the progress bar
 PROGRESS_STEPS = 200_000  # runs longer than this show a progress bar (on a terminal)
 TRACKING_LIMIT = 1e-3  # max |q_base - b| in units of a0 before the run is refused
+DRAG_POINTS = 3  # Gauss points per segment for the nonlinear drag (ChainDrag)
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_INERTIA", "mjWARN_CNSTRFULL")
 
 
@@ -128,6 +129,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
     mujoco.mj_getState(model, data, state, spec_state)
     i_drive = model.actuator("drive").id
     base_i, _, _ = _layout(model)
+    drag = ChainDrag(case, model, linear=linear) if case.drag is not None else None
 
     kept_t, kept_states = [0.0], [state.copy()]
     track = 0.0
@@ -142,8 +144,10 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
         ctrl = np.zeros((k, model.nu))
         ctrl[:, i_drive] = drive.controls(case.base, timestep=dt, steps=k, amplitude=amp, servo_omega=omega_s,
                                           start=done)
-        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
-        states = states[0]
+        if drag is None:
+            states = rollout.rollout(model, data, state, ctrl[None], nstep=k)[0][0]
+        else:
+            states = _advance_with_drag(model, data, state, ctrl, drag)
         if not np.all(np.isfinite(states)):
             raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
                                   f"(dt = {dt:g}, N = {len(_layout(model)[1])}): the run diverged")
@@ -190,6 +194,58 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
             "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
     return Run(t_star=t_out, stations=stations, w_star=w_model / amp,
                base_star=base_model / amp, meta=meta), force
+
+
+class ChainDrag:
+    """The nonlinear drag (Case.drag) on the chain as generalised forces, from the current state.
+
+    Per segment i (absolute angle phi_i, proximal lateral velocity ydot_i), DRAG_POINTS Gauss points
+    at arc length s along it move laterally (world y) with v = ydot_i + s cos(phi_i) phi_i'; the
+    force per length -f(v) (units.model_drag) times the point's weight is mapped by virtual power:
+    Q_base = sum F, Q_phi_k = cos(phi_k) (h_k sum_{i>k} F_i + sum_g s_kg F_kg), and hinge j gets
+    sum_{k>=j} Q_phi_k (phi_k is the sum of hinges 0..k). Explicit, like MuJoCo's passive forces.
+    """
+
+    def __init__(self, case: Case, model: mujoco.MjModel, *, linear: bool):
+        n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+        self.case, self.linear = case, linear
+        self.base_q = int(model.joint("base_slide").qposadr[0])
+        self.base_v = int(model.joint("base_slide").dofadr[0])
+        self.hinge_q = np.array([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
+        self.hinge_v = np.array([model.joint(f"hinge_{i}").dofadr[0] for i in range(n)])
+        _, _, self.h = _layout(model)
+        xg, wg = np.polynomial.legendre.leggauss(DRAG_POINTS)
+        self.s = self.h[:, None] * (1 + xg[None, :]) / 2  # (N, G) arc length along each segment
+        self.w = self.h[:, None] * wg[None, :] / 2
+
+    def apply(self, data: mujoco.MjData) -> None:
+        phi = np.cumsum(data.qpos[self.hinge_q])
+        dphi = np.cumsum(data.qvel[self.hinge_v])
+        c = np.cos(phi)
+        tangential = c * dphi  # lateral velocity per unit arc length of each segment
+        ydot = data.qvel[self.base_v] + np.concatenate([[0.0], np.cumsum(self.h * tangential)[:-1]])
+        v = ydot[:, None] + self.s * tangential[:, None]
+        f = -units.model_drag(self.case, v, linear=self.linear) * self.w  # (N, G) point forces
+        fi = f.sum(axis=1)
+        beyond = np.concatenate([np.cumsum(fi[::-1])[::-1][1:], [0.0]])  # sum_{i>k} F_i
+        q_phi = c * (self.h * beyond + (self.s * f).sum(axis=1))
+        data.qfrc_applied[self.base_v] = fi.sum()
+        data.qfrc_applied[self.hinge_v] = np.cumsum(q_phi[::-1])[::-1]
+
+
+def _advance_with_drag(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, ctrl: np.ndarray,
+                       drag: ChainDrag) -> np.ndarray:
+    """mj_step from `state` through ctrl (k, nu) with the drag applied before each step: the states
+    after each step (k, nstate), as rollout returns them (rollout cannot call Python)."""
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_setState(model, data, state, spec_state)
+    states = np.empty((len(ctrl), _state_size(model)))
+    for j, u in enumerate(ctrl):
+        data.ctrl[:] = u
+        drag.apply(data)
+        mujoco.mj_step(model, data)
+        mujoco.mj_getState(model, data, states[j], spec_state)
+    return states
 
 
 def pin_reaction(model: mujoco.MjModel, states: np.ndarray, step_index: np.ndarray, *, case: Case,
