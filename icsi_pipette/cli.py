@@ -85,7 +85,15 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 
 def cmd_groups(args: argparse.Namespace) -> int:
-    print(json.dumps(_case(args.case).groups.as_dict(), indent=2))
+    c = _case(args.case)
+    out = c.groups.as_dict()
+    if c.drag is not None:  # kappa = 0: the drag law replaces c (docs/variants/drag.md)
+        p, d = c.physical, c.drag
+        u0 = 2 * math.pi * p.amplitude * p.frequency  # the base's peak velocity
+        out["drag"] = {"law": "F_D = C2 U|U| + C43 |U|^(1/3) U (eqs. 13-14)", "C2": d.quadratic, "C43": d.power,
+                       "diameter_m": d.diameter, "quadratic_star": d.quadratic_star, "power_star": d.power_star,
+                       "equivalent_c_at_base_velocity": d.equivalent_c(u0), "base_velocity_m_s": u0}
+    print(json.dumps(out, indent=2))
     return 0
 
 

@@ -24,6 +24,12 @@ def simulate_qpos(case, *, segments: int | None = None) -> tuple[np.ndarray, np.
     from icsi_pipette.models import pipette, units
     from icsi_pipette.sim import drive
 
+    if case.drag is not None:
+        from icsi_pipette.errors import PipetteError
+
+        raise PipetteError(f"render: {case.name}: nonlinear drag is not rendered (the rollout here has no drag "
+                           "hook); use pipette trace --method mujoco")
+
     model = pipette.build_model(case, segments=segments)
     data = mujoco.MjData(model)
     dt = float(model.opt.timestep)

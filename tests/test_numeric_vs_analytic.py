@@ -34,8 +34,8 @@ def _e_max(c: case.Case, station: float = 1.0) -> float:
     return e
 
 
-@pytest.mark.parametrize("name", case.bundled_cases())
-def test_bundled_case_agrees(name):
+@pytest.mark.parametrize("name", [n for n in case.bundled_cases() if case.load(n).drag is None])
+def test_bundled_case_agrees(name):  # nonlinear-drag cases: no analytic side (tests/test_variant_drag.py)
     # 1001 output samples over the case's 6 periods (the convolution path of the analytic side
     # costs ~ samples); the full 3001-sample grid gives e_max <= 2e-4 too (docs/NUMERIC.md)
     c = case.load(name).replace(samples=1001)
