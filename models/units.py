@@ -156,13 +156,19 @@ def physical_velocity(case: Case, v_model, *, linear: bool = False):
     return p.amplitude * p.frequency * np.asarray(v_model) / units(case, linear=linear).amplitude
 
 
-def model_drag(case: Case, v_model, *, linear: bool = False):
-    """Drag force per model length at model velocities v_model (same shape), model units: the PDE's
-    amplitude x f*(v / amplitude), f* = F_D(U) / (rhoA a0 f0^2) (Case.drag); geometric kinematics
-    (amplitude a0/L) make it F_D(U) / (rhoA L f0^2), the true force in model units."""
+def model_drag_coefficients(case: Case, *, linear: bool = False) -> tuple[float, float]:
+    """(A, B) of the drag per model length f(v) = A v|v| + B |v|^(1/3) v at model velocities v: the
+    PDE's amplitude x f*(v / amplitude) with f* = Case.drag's scaled law, so A = q2 / amplitude and
+    B = q43 amplitude^(-1/3) (amplitude = units(case, linear=linear).amplitude)."""
     if case.drag is None:
         raise PipetteError(f"{case.name}: model_drag needs medium.drag = nonlinear")
-    p = _si(case)
     amp = units(case, linear=linear).amplitude
-    return amp * case.drag.force(physical_velocity(case, v_model, linear=linear)) / (
-        p.mass_per_length * p.amplitude * p.frequency**2)
+    return case.drag.quadratic_star / amp, case.drag.power_star * amp ** (-1 / 3)
+
+
+def model_drag(case: Case, v_model, *, linear: bool = False):
+    """Drag force per model length at model velocities v_model (same shape), model units; with
+    geometric kinematics (amplitude a0/L) it is F_D(U) / (rhoA L f0^2), the true force."""
+    a, b = model_drag_coefficients(case, linear=linear)
+    v = np.asarray(v_model, dtype=float)
+    return a * v * np.abs(v) + b * np.cbrt(np.abs(v)) * v

@@ -204,33 +204,40 @@ class ChainDrag:
     force per length -f(v) (units.model_drag) times the point's weight is mapped by virtual power:
     Q_base = sum F, Q_phi_k = cos(phi_k) (h_k sum_{i>k} F_i + sum_g s_kg F_kg), and hinge j gets
     sum_{k>=j} Q_phi_k (phi_k is the sum of hinges 0..k). Explicit, like MuJoCo's passive forces.
+    The cumulative sums are products with triangular matrices (faster than np.cumsum at N ~ 16).
     """
 
     def __init__(self, case: Case, model: mujoco.MjModel, *, linear: bool):
         n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
-        self.case, self.linear = case, linear
-        self.base_q = int(model.joint("base_slide").qposadr[0])
+        self.a, self.b = units.model_drag_coefficients(case, linear=linear)
         self.base_v = int(model.joint("base_slide").dofadr[0])
-        self.hinge_q = np.array([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
-        self.hinge_v = np.array([model.joint(f"hinge_{i}").dofadr[0] for i in range(n)])
+        self.hinge_q = _contiguous([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
+        self.hinge_v = _contiguous([model.joint(f"hinge_{i}").dofadr[0] for i in range(n)])
         _, _, self.h = _layout(model)
         xg, wg = np.polynomial.legendre.leggauss(DRAG_POINTS)
         self.s = self.h[:, None] * (1 + xg[None, :]) / 2  # (N, G) arc length along each segment
         self.w = self.h[:, None] * wg[None, :] / 2
+        self.cum = np.tril(np.ones((n, n)))  # phi = cum @ hinge angles
+        self.before = np.tril(self.cum, -1) * self.h[None, :]  # ydot_i - ydot_0 = before @ (cos phi phi')
+        self.ones = np.ones(DRAG_POINTS)
 
     def apply(self, data: mujoco.MjData) -> None:
-        phi = np.cumsum(data.qpos[self.hinge_q])
-        dphi = np.cumsum(data.qvel[self.hinge_v])
-        c = np.cos(phi)
-        tangential = c * dphi  # lateral velocity per unit arc length of each segment
-        ydot = data.qvel[self.base_v] + np.concatenate([[0.0], np.cumsum(self.h * tangential)[:-1]])
+        phi = self.cum @ data.qpos[self.hinge_q]
+        tangential = np.cos(phi) * (self.cum @ data.qvel[self.hinge_v])  # lateral velocity per arc length
+        ydot = self.before @ tangential + data.qvel[self.base_v]
         v = ydot[:, None] + self.s * tangential[:, None]
-        f = -units.model_drag(self.case, v, linear=self.linear) * self.w  # (N, G) point forces
-        fi = f.sum(axis=1)
-        beyond = np.concatenate([np.cumsum(fi[::-1])[::-1][1:], [0.0]])  # sum_{i>k} F_i
-        q_phi = c * (self.h * beyond + (self.s * f).sum(axis=1))
+        av = np.abs(v)
+        f = -(self.a * av + self.b * np.cbrt(av)) * v * self.w  # (N, G) point forces (units.model_drag)
+        fi = f @ self.ones
+        q_phi = np.cos(phi) * (self.before.T @ fi + (self.s * f) @ self.ones)  # before.T @ fi = h_k sum_{i>k} F_i
         data.qfrc_applied[self.base_v] = fi.sum()
-        data.qfrc_applied[self.hinge_v] = np.cumsum(q_phi[::-1])[::-1]
+        data.qfrc_applied[self.hinge_v] = self.cum.T @ q_phi
+
+
+def _contiguous(addresses: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive addresses (cheaper to index mjData with), else the index array."""
+    a = np.asarray(addresses)
+    return slice(int(a[0]), int(a[-1]) + 1) if np.all(np.diff(a) == 1) else a
 
 
 def _advance_with_drag(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, ctrl: np.ndarray,
