@@ -33,10 +33,11 @@ from icsi_pipette.errors import CaseError, PipetteError, SimulationError
 from icsi_pipette.models.case import Case
 from icsi_pipette.trace import Trace
 
-# default resolution: fig5 nonlinear tip traces within ~1e-4 of the peak (docs/variants/drag.md)
-DEFAULT_ELEMENTS = 8
-DEFAULT_DEGREE = 8
-DEFAULT_SUBSTEPS = 2  # ETDRK4 steps per output interval
+# default resolution: fig5 nonlinear tip traces within 0.8e-4 (empty) and 1.5e-4 (mercury) of the
+# peak against 10 x degree 16 at 8 substeps, ~5 s per 3001-sample trace (docs/variants/drag.md)
+DEFAULT_ELEMENTS = 6
+DEFAULT_DEGREE = 16
+DEFAULT_SUBSTEPS = 3  # ETDRK4 steps per output interval
 QUAD_EXTRA = 4  # Gauss points per element = degree + 1 + QUAD_EXTRA (the integrand is not a polynomial)
 RTOL = 1e-8  # radau only
 INTEGRATORS = ("etdrk4", "radau")

@@ -75,6 +75,7 @@ def fitted_c(c: Case, target) -> tuple[float, float]:
 def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     out_dir = pathlib.Path(out_dir)
     grid = {"periods": 2.0, "samples": 201} if quick else {}
+    res = {"elements": 4, "degree": 8} if quick else {}  # quick: a coarser FE space (smoke test)
     names = CASES[::2] if quick else CASES
     diameters = dict(list(DIAMETERS.items())[:1]) if quick else DIAMETERS
     summary: dict[str, Any] = {"quick": quick, "paper_c": PAPER_C, "cases": {}}
@@ -86,7 +87,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
         traces[name] = {"linear c = 0.025": lin}
         for label, dia in diameters.items():
             c = drag_case(name, diameter=dia, **grid)
-            tr = nonlinear.trace(c)
+            tr = nonlinear.trace(c, **res)
             traces[name][label] = tr
             p = c.physical
             u_tip = float(np.max(np.abs(np.gradient(tr.w_star, tr.t_star)))) * p.amplitude * p.frequency
@@ -110,7 +111,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
         for a0 in amps:
             lin = _peak(numeric.trace(drag_case(name, diameter=None, amplitude=a0, **grid)))
             c = drag_case(name, diameter=15e-6, amplitude=a0, **grid)
-            tr = nonlinear.trace(c)
+            tr = nonlinear.trace(c, **res)
             row = {"a0_m": a0, "linear_peak": lin, "nonlinear_peak": _peak(tr)}
             if not quick:
                 row["c_fitted"] = fitted_c(drag_case(name, diameter=None, amplitude=a0), tr)[0]
@@ -122,7 +123,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     base = drag_case("fig5_empty", diameter=None, **grid)
     k = base.groups.kappa
     lin_law = nonlinear.trace(base.replace(groups=dataclasses.replace(base.groups, kappa=0.0)),
-                              law=lambda v: (k * v, np.full_like(v, k)), c_lin=0.5 * k)
+                              law=lambda v: (k * v, np.full_like(v, k)), c_lin=0.5 * k, **res)
     summary["linear_law_e_max"] = metrics.compare(numeric.trace(base), lin_law)["e_max"]
 
     # MuJoCo vs the FE reference
@@ -131,7 +132,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     mj_case = case_mod.load("fig5_empty_nonlinear_drag")
     if quick:
         mj_case = mj_case.replace(periods=1.0, samples=201)
-    ref = nonlinear.trace(mj_case)
+    ref = nonlinear.trace(mj_case, **res)
     mj = mj_run.trace(mj_case)
     summary["mujoco"] = {"case": mj_case.name, "e_max": metrics.compare(ref, mj)["e_max"],
                          "segments": mj.meta["segments"], "steps": mj.meta["steps"], "wall_s": mj.meta["wall_s"],

@@ -121,7 +121,7 @@ def test_analytic_refuses_but_modes_stay():
 
 def test_linear_law_reproduces_numeric():
     # f = kappa v through the nonlinear path vs numeric's exact integrator, same FE space.
-    # Measured: 7.4e-5 (6 periods, 3001 samples), 1.9e-4 here (3 periods, 601 samples: h = 2.5e-3);
+    # Measured at the default 6 x 16, 3 substeps: 1.2e-4 here (3 periods, 601 samples: h = 1.7e-3);
     # the error is the impulsive start's first steps (docs/variants/drag.md)
     c = _short("fig5_empty", 3.0, 601)
     k = c.groups.kappa
@@ -192,8 +192,8 @@ def test_chain_drag_virtual_power():
 
 
 def test_mujoco_vs_fe_reference():
-    # default fidelity (N = 16, geometric kinematics), 1 period: measured e_max 4.4e-3 (6 periods:
-    # 1.2e-3 default, 4.4e-4 high fidelity; docs/variants/drag.md)
+    # default fidelity (N = 16, geometric kinematics), 1 period: measured e_max 1.2e-3 (6 periods:
+    # 1.2e-3 default, 3.7e-4 high fidelity; docs/variants/drag.md)
     c = _short("fig5_empty_nonlinear_drag", 1.0, 201)
     ref = nonlinear.trace(c)
     mj = run.trace(c)
@@ -230,7 +230,7 @@ def test_study_quick(tmp_path):
     nl = [r["nonlinear_peak"] for r in rows]
     assert np.ptp(lin) < 1e-12 * lin[0]  # linear: flat in a0 (round-off)
     assert all(a > b for a, b in zip(nl, nl[1:]))  # nonlinear: relatively less deflection at larger a0
-    assert s["linear_law_e_max"] < 2e-3  # quick grid h = 5e-3 (measured 5.9e-4)
-    assert s["mujoco"]["e_max"] < 1e-2
+    assert s["linear_law_e_max"] < 2e-3  # quick: 4 x 8 elements, h = 3.3e-3 (measured 5.7e-4)
+    assert s["mujoco"]["e_max"] < 1e-2  # measured 1.1e-3 (1 period)
     e = s["cases"]["fig5_empty"]["D = 15 um (eq. 15)"]
     assert math.isfinite(e["peak"]) and 0 < e["c_harmonic_tip"] < 0.025
