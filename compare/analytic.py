@@ -568,11 +568,18 @@ def _check_station(x: float) -> float:
     return x
 
 
+def _check_linear(case: Case) -> None:
+    """The modal (Duhamel) solution needs a linear PDE; modes() stays: the drag's slope is 0 at rest."""
+    if case.drag is not None:
+        raise PipetteError("analytic: nonlinear drag has no modal solution; use --method numeric")
+
+
 def _solve(case: Case, x: np.ndarray, count: int | None, projection: str, ref_station: float,
            time_method: str | None = None):
     """w(x_p, t_s) (S, P) and meta. count None: at least MIN_MODES, raised until the truncation
     estimate at ref_station is below TRUNCATION_TOL of the peak (at most MAX_MODES)."""
     _require_uniform(case)
+    _check_linear(case)
     g, base = case.groups, case.base
     t = case.time_grid()
     if t.size < 2:
@@ -673,6 +680,7 @@ def spectrum(case: Case, *, count: int = 20, projection: str = "adjoint") -> dic
     that mode's contribution to the tip trace (Figs. 3b-c, 4d-e; in units of a0)."""
     _require_uniform(case)
     planar_only(case, "analytic spectrum")
+    _check_linear(case)
     g = case.groups
     e = eigen(g, count)
     coeff = e.coefficients(projection)
@@ -705,6 +713,7 @@ def shear_force(case: Case, *, count: int | None = None) -> dict[str, Any]:
     """
     _require_uniform(case)
     planar_only(case, "analytic shear_force (3D: compare/tilt.py shear_force)")
+    _check_linear(case)
     g, p = case.groups, case.physical
     t = case.time_grid()
     if g.tip == "free":

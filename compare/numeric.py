@@ -505,6 +505,8 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
     """
     planar_only(case, "numeric solve/profiles")
     t_wall = time.perf_counter()
+    if case.drag is not None:
+        raise PipetteError(f"{case.name}: numeric.solve is the linear path; nonlinear drag: compare/nonlinear.py")
     ne, p = _resolution(elements, degree)
     d = assemble(case.groups, ne, p, case.profile)
     g, base, t = case.groups, case.base, case.time_grid()
@@ -547,7 +549,12 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
 
 # ------------------------------------------------------------------------------ public
 def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degree: int | None = None) -> Trace:
-    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,); 3D cases add w_z_star."""
+    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,); 3D cases add w_z_star;
+    nonlinear drag (Case.drag): compare/nonlinear.py, on its own default resolution."""
+    if case.drag is not None:
+        from icsi_pipette.compare import nonlinear
+
+        return nonlinear.trace(case, station=station, elements=elements, degree=degree)
     if case.tilt is not None:  # 3D: two principal planes of this solver, rotated back
         if elements is not None or degree is not None:
             raise PipetteError("numeric trace of a 3D case: elements and degree are not supported")
@@ -561,5 +568,9 @@ def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degr
 
 
 def profiles(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int | None = None) -> np.ndarray:
-    """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,)."""
+    """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,) (nonlinear drag: compare/nonlinear.py)."""
+    if case.drag is not None:
+        from icsi_pipette.compare import nonlinear
+
+        return nonlinear.profiles(case, x, elements=elements, degree=degree)
     return solve(case, np.asarray(x, dtype=float), elements=elements, degree=degree)[0]

@@ -26,6 +26,12 @@ def simulate_qpos(case, *, segments: int | None = None) -> tuple[np.ndarray, np.
     from icsi_pipette.sim import drive
 
     planar_only(case, "render")
+    if case.drag is not None:
+        from icsi_pipette.errors import PipetteError
+
+        raise PipetteError(f"render: {case.name}: nonlinear drag is not rendered (the rollout here has no drag "
+                           "hook); use pipette trace --method mujoco")
+
     model = pipette.build_model(case, segments=segments)
     data = mujoco.MjData(model)
     dt = float(model.opt.timestep)

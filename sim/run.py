@@ -28,6 +28,7 @@ from icsi_pipette.trace import Mode, Trace
 CHUNK = 20_000  # steps per rollout call: bounds memory, paces the progress bar
 PROGRESS_STEPS = 200_000  # runs longer than this show a progress bar (on a terminal)
 TRACKING_LIMIT = 1e-3  # max |q_base - b| in units of a0 before the run is refused
+DRAG_POINTS = 3  # Gauss points per segment for the nonlinear drag (ChainDrag)
 _WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_INERTIA", "mjWARN_CNSTRFULL")
 
 
@@ -131,6 +132,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
     mujoco.mj_getState(model, data, state, spec_state)
     i_drive = model.actuator("drive").id
     base_i, _, _ = _layout(model)
+    drag = ChainDrag(case, model, linear=linear) if case.drag is not None else None
 
     kept_t, kept_states = [0.0], [state.copy()]
     track = 0.0
@@ -145,8 +147,10 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
         ctrl = np.zeros((k, model.nu))
         ctrl[:, i_drive] = drive.controls(case.base, timestep=dt, steps=k, amplitude=amp, servo_omega=omega_s,
                                           start=done)
-        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
-        states = states[0]
+        if drag is None:
+            states = rollout.rollout(model, data, state, ctrl[None], nstep=k)[0][0]
+        else:
+            states = _advance_with_drag(model, data, state, ctrl, drag)
         if not np.all(np.isfinite(states)):
             raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
                                   f"(dt = {dt:g}, N = {len(_layout(model)[1])}): the run diverged")
@@ -193,6 +197,65 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
             "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
     return Run(t_star=t_out, stations=stations, w_star=w_model / amp,
                base_star=base_model / amp, meta=meta), force
+
+
+class ChainDrag:
+    """The nonlinear drag (Case.drag) on the chain as generalised forces, from the current state.
+
+    Per segment i (absolute angle phi_i, proximal lateral velocity ydot_i), DRAG_POINTS Gauss points
+    at arc length s along it move laterally (world y) with v = ydot_i + s cos(phi_i) phi_i'; the
+    force per length -f(v) (units.model_drag) times the point's weight is mapped by virtual power:
+    Q_base = sum F, Q_phi_k = cos(phi_k) (h_k sum_{i>k} F_i + sum_g s_kg F_kg), and hinge j gets
+    sum_{k>=j} Q_phi_k (phi_k is the sum of hinges 0..k). Explicit, like MuJoCo's passive forces.
+    The cumulative sums are products with triangular matrices (faster than np.cumsum at N ~ 16).
+    """
+
+    def __init__(self, case: Case, model: mujoco.MjModel, *, linear: bool):
+        n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+        self.a, self.b = units.model_drag_coefficients(case, linear=linear)
+        self.base_v = int(model.joint("base_slide").dofadr[0])
+        self.hinge_q = _contiguous([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
+        self.hinge_v = _contiguous([model.joint(f"hinge_{i}").dofadr[0] for i in range(n)])
+        _, _, self.h = _layout(model)
+        xg, wg = np.polynomial.legendre.leggauss(DRAG_POINTS)
+        self.s = self.h[:, None] * (1 + xg[None, :]) / 2  # (N, G) arc length along each segment
+        self.w = self.h[:, None] * wg[None, :] / 2
+        self.cum = np.tril(np.ones((n, n)))  # phi = cum @ hinge angles
+        self.before = np.tril(self.cum, -1) * self.h[None, :]  # ydot_i - ydot_0 = before @ (cos phi phi')
+        self.ones = np.ones(DRAG_POINTS)
+
+    def apply(self, data: mujoco.MjData) -> None:
+        phi = self.cum @ data.qpos[self.hinge_q]
+        tangential = np.cos(phi) * (self.cum @ data.qvel[self.hinge_v])  # lateral velocity per arc length
+        ydot = self.before @ tangential + data.qvel[self.base_v]
+        v = ydot[:, None] + self.s * tangential[:, None]
+        av = np.abs(v)
+        f = -(self.a * av + self.b * np.cbrt(av)) * v * self.w  # (N, G) point forces (units.model_drag)
+        fi = f @ self.ones
+        q_phi = np.cos(phi) * (self.before.T @ fi + (self.s * f) @ self.ones)  # before.T @ fi = h_k sum_{i>k} F_i
+        data.qfrc_applied[self.base_v] = fi.sum()
+        data.qfrc_applied[self.hinge_v] = self.cum.T @ q_phi
+
+
+def _contiguous(addresses: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive addresses (cheaper to index mjData with), else the index array."""
+    a = np.asarray(addresses)
+    return slice(int(a[0]), int(a[-1]) + 1) if np.all(np.diff(a) == 1) else a
+
+
+def _advance_with_drag(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, ctrl: np.ndarray,
+                       drag: ChainDrag) -> np.ndarray:
+    """mj_step from `state` through ctrl (k, nu) with the drag applied before each step: the states
+    after each step (k, nstate), as rollout returns them (rollout cannot call Python)."""
+    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_setState(model, data, state, spec_state)
+    states = np.empty((len(ctrl), _state_size(model)))
+    for j, u in enumerate(ctrl):
+        data.ctrl[:] = u
+        drag.apply(data)
+        mujoco.mj_step(model, data)
+        mujoco.mj_getState(model, data, states[j], spec_state)
+    return states
 
 
 def pin_reaction(model: mujoco.MjModel, states: np.ndarray, step_index: np.ndarray, *, case: Case,
