@@ -16,7 +16,7 @@ METHODS = ("numeric", "mujoco")
 def compare_case(case: Case, *, station: float = 1.0, segments: int | None = None,
                  out: str | os.PathLike | None = None, methods: Sequence[str] = METHODS) -> dict[str, Any]:
     """e_max, rms, peak and lag differences against compare/analytic.py (compare/numeric.py for a
-    profiled section, which analytic refuses) for each of `methods`,
+    profiled section or nonlinear drag, which analytic refuses) for each of `methods`,
     with each run's wall time (and for MuJoCo N, dt, steps, tracking error); an overlay PNG at
     `out` if given."""
     planar_only(case, "compare (3D: pipette study tilt)")
@@ -26,11 +26,11 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     solvers = {"numeric": lambda: numeric.trace(case, station=station),
                "mujoco": lambda: run.trace(case, station=station, segments=segments)}
     t0 = time.perf_counter()
-    if case.profile is not None:  # analytic refuses a profiled section: the FEM is the reference
+    if case.profile is not None or case.drag is not None:  # analytic refuses these: the FEM is the reference
         ref = numeric.trace(case, station=station)
         methods = [m for m in methods if m != "numeric"]
         report: dict[str, Any] = {"case": case.name, "station": station, "reference": "numeric",
-                                  "numeric": {"wall_s": time.perf_counter() - t0, "dofs": ref.meta["dofs"]}}
+                                  "numeric": {"wall_s": time.perf_counter() - t0, "dofs": ref.meta.get("dofs")}}
     else:
         ref = analytic.trace(case, station=station)
         report = {"case": case.name, "station": station, "reference": "analytic",

@@ -426,7 +426,7 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
         lab = method_label(m)
         t0 = time.perf_counter()
         try:
-            if m == "analytic" and c.profile is not None:  # analytic refuses a profiled section
+            if m == "analytic" and (c.profile is not None or c.drag is not None):  # analytic refuses these
                 row["analytic_solved_by"] = "numeric"
                 solver = _solver("numeric")
             else:
