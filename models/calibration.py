@@ -239,7 +239,10 @@ def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, 
         w2, vr = sla.eigh(kk, mm)
         vl = vr
     else:
-        w2, vl, vr = sla.eig(kk, mm, left=True, right=True)
+        # eig of M^-1 K, left vectors from V^-1 (u^T A = w2 u^T, l = M^-1 u): ~5x cheaper at this
+        # size than scipy's generalized eig with left vectors (most of it vector normalisation)
+        w2, vr = np.linalg.eig(np.linalg.solve(mm, kk))
+        vl = np.linalg.solve(mm, np.linalg.inv(vr).T)
         if np.abs(w2.imag).max() > 1e-9 * np.abs(w2).max():
             raise PipetteError("the calibrated chain has complex modes (flutter); accepted: a smaller zeta")
         order = np.argsort(w2.real)

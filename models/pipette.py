@@ -271,6 +271,67 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     return Design(segments=n, timestep=dt, calibration=cal, omega_max=omega_max, stable_limit=limit, drag=c_model)
 
 
+def _new_spec(case: Case, name: str, *, timestep: float, drag: float) -> mujoco.MjSpec:
+    """An empty spec with the pipette's options: Euler at `timestep`, no gravity or contacts, and
+    the inertia-box viscous drag for the model's c = `drag` (mu = 2 c / (3 pi), density 0)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    spec.comment = units_mod.describe(case)
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    opt = spec.option
+    opt.timestep = timestep
+    opt.integrator = INTEGRATOR
+    opt.gravity = [0.0, 0.0, 0.0]
+    opt.density = 0.0
+    opt.viscosity = 2.0 * drag / (3.0 * math.pi)
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    spec.stat.extent = 1.2
+    spec.stat.center = [0.5, 0.0, 0.0]
+    return spec
+
+
+def _follower_load(spec: mujoco.MjSpec, force: float) -> None:
+    """Actuator axial_load: the compressive force `force` along the tip tangent (a follower load)."""
+    load = spec.add_actuator(name="axial_load", target="tip", trntype=mujoco.mjtTrn.mjTRN_SITE,
+                             gear=[1, 0, 0, 0, 0, 0])
+    load.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    load.gainprm[0] = 0.0
+    load.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    load.biasprm[:3] = [-force, 0.0, 0.0]
+
+
+def _holder(spec: mujoco.MjSpec, u, *, out_of_plane: bool):
+    """The heavy holder body on its lateral slider(s): base_slide (+y) and, in 3D, base_slide_z."""
+    holder = spec.worldbody.add_body(name="holder")
+    holder.explicitinertial = True
+    holder.mass = HOLDER_MASS
+    holder.ipos = [0, 0, 0]  # unset (nan) ipos would drop the <inertial> from to_xml
+    holder.inertia = [HOLDER_INERTIA] * 3
+    holder.add_joint(name="base_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
+    if out_of_plane:
+        holder.add_joint(name="base_slide_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    holder.add_geom(name="holder_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.08, 0, 0, 0, 0, 0],
+                    size=[2.0 * u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1,
+                    rgba=[0.6, 0.6, 0.65, 1.0])
+    return holder
+
+
+def _segment(parent, i: int, cal: ChainCalibration, radius: float):
+    """Body seg_i (no joints) with cal's mass, COM and inertia, its capsule drawn at `radius`."""
+    b = parent.add_body(name=f"seg_{i}", pos=[0.0 if i == 0 else float(cal.length[i - 1]), 0, 0])
+    b.explicitinertial = True
+    b.mass = float(cal.mass[i])
+    b.ipos = [float(cal.com[i]), 0, 0]
+    # drag diameter: 3 pi mu d = c h with mu = 2 c / (3 pi); clipped to what a box can reach
+    ell = math.sqrt(12 * float(cal.inertia[i]) / float(cal.mass[i]))
+    d = min(max(float(cal.length[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
+    b.inertia = [axial_inertia_for(float(cal.mass[i]), float(cal.inertia[i]), d),
+                 float(cal.inertia[i]), float(cal.inertia[i])]
+    b.add_geom(name=f"seg_{i}_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, float(cal.length[i]), 0, 0],
+               size=[radius, 0, 0], contype=0, conaffinity=0, group=1, rgba=[0.75, 0.85, 0.95, 0.6])
+    return b
+
+
 def build_spec(case: Case, *, segments: int | None = None,
                design: Design | tuple[Design, Design] | None = None) -> mujoco.MjSpec:
     """The pipette model of `case` (a pure function of the case): names as in the module docstring.
@@ -288,49 +349,16 @@ def build_spec(case: Case, *, segments: int | None = None,
     u = units_mod.units(case)
     k = units_mod.constants(g)
 
-    spec = mujoco.MjSpec()
-    spec.modelname = f"pipette_{case.name}"
-    spec.comment = units_mod.describe(case)
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec = _new_spec(case, f"pipette_{case.name}", timestep=dt, drag=c_model)
     opt = spec.option
-    opt.timestep = dt
-    opt.integrator = INTEGRATOR
-    opt.gravity = [0.0, 0.0, 0.0]
-    opt.density = 0.0
-    opt.viscosity = 2.0 * c_model / (3.0 * math.pi)
-    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-    spec.stat.extent = 1.2
-    spec.stat.center = [0.5, 0.0, 0.0]
 
-    def visual(body, name, length, radius):
-        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, length, 0, 0],
-                      size=[radius, 0, 0], contype=0, conaffinity=0, group=1, rgba=[0.75, 0.85, 0.95, 0.6])
-
-    holder = spec.worldbody.add_body(name="holder")
-    holder.explicitinertial = True
-    holder.mass = HOLDER_MASS
-    holder.ipos = [0, 0, 0]  # unset (nan) ipos would drop the <inertial> from to_xml
-    holder.inertia = [HOLDER_INERTIA] * 3
-    holder.add_joint(name="base_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
-    holder.add_geom(name="holder_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.08, 0, 0, 0, 0, 0],
-                    size=[2.0 * u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1,
-                    rgba=[0.6, 0.6, 0.65, 1.0])
-
+    holder = _holder(spec, u, out_of_plane=False)
     parent = holder
     for i in range(n):
-        b = parent.add_body(name=f"seg_{i}", pos=[0.0 if i == 0 else float(cal.length[i - 1]), 0, 0])
-        b.explicitinertial = True
-        b.mass = float(cal.mass[i])
-        b.ipos = [float(cal.com[i]), 0, 0]
-        # drag diameter: 3 pi mu d = c h with mu = 2 c / (3 pi); clipped to what a box can reach
-        ell = math.sqrt(12 * float(cal.inertia[i]) / float(cal.mass[i]))
-        d = min(max(float(cal.length[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
-        b.inertia = [axial_inertia_for(float(cal.mass[i]), float(cal.inertia[i]), d),
-                     float(cal.inertia[i]), float(cal.inertia[i])]
+        b = _segment(parent, i, cal, u.outer_radius if case.profile is None else
+                     u.outer_radius * float(case.profile.outer(float(cal.length[:i].sum() + cal.length[i] / 2))))
         b.add_joint(name=f"hinge_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
                     stiffness=float(cal.stiffness[i]))
-        visual(b, f"seg_{i}_geom", float(cal.length[i]), u.outer_radius if case.profile is None else
-               u.outer_radius * float(case.profile.outer(float(cal.length[:i].sum() + cal.length[i] / 2))))
         parent = b
     parent.add_site(name="tip", pos=[float(cal.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
 
@@ -364,12 +392,7 @@ def build_spec(case: Case, *, segments: int | None = None,
         pin.solref = [2 * dt, 1.0]  # the stiffest MuJoCo allows (refsafe: time constant >= 2 dt)
         pin.solimp = [0.9999, 0.9999, 0.001, 0.5, 2.0]
     if k.axial_force:
-        load = spec.add_actuator(name="axial_load", target="tip", trntype=mujoco.mjtTrn.mjTRN_SITE,
-                                 gear=[1, 0, 0, 0, 0, 0])
-        load.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        load.gainprm[0] = 0.0
-        load.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        load.biasprm[:3] = [-k.axial_force, 0.0, 0.0]  # compressive, along the tip tangent
+        _follower_load(spec, k.axial_force)
 
     spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE,
                     objname="tip")
@@ -425,47 +448,18 @@ def _build_spec_3d(case: Case, designs: tuple[Design, Design]) -> mujoco.MjSpec:
     e = case.tilt.direction
     ey, ez = float(e[0]), float(e[1])
 
-    spec = mujoco.MjSpec()
-    spec.modelname = f"pipette3d_{case.name}"
-    spec.comment = units_mod.describe(case)
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec = _new_spec(case, f"pipette3d_{case.name}", timestep=dt, drag=c_model)
     opt = spec.option
-    opt.timestep = dt
-    opt.integrator = INTEGRATOR
-    opt.gravity = [0.0, 0.0, 0.0]
-    opt.density = 0.0
-    opt.viscosity = 2.0 * c_model / (3.0 * math.pi)
-    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-    spec.stat.extent = 1.2
-    spec.stat.center = [0.5, 0.0, 0.0]
 
-    holder = spec.worldbody.add_body(name="holder")
-    holder.explicitinertial = True
-    holder.mass = HOLDER_MASS
-    holder.ipos = [0, 0, 0]
-    holder.inertia = [HOLDER_INERTIA] * 3
-    holder.add_joint(name="base_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
-    holder.add_joint(name="base_slide_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
-    holder.add_geom(name="holder_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[-0.08, 0, 0, 0, 0, 0],
-                    size=[2.0 * u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1,
-                    rgba=[0.6, 0.6, 0.65, 1.0])
+    holder = _holder(spec, u, out_of_plane=True)
     parent = holder
     for i in range(n):
-        b = parent.add_body(name=f"seg_{i}", pos=[0.0 if i == 0 else float(cal1.length[i - 1]), 0, 0])
-        b.explicitinertial = True
-        b.mass = float(cal1.mass[i])
-        b.ipos = [float(cal1.com[i]), 0, 0]
-        ell = math.sqrt(12 * float(cal1.inertia[i]) / float(cal1.mass[i]))
-        d = min(max(float(cal1.mass[i]) / 2.0, ell / 3.0), math.sqrt(5.0) * ell / 3.0)
-        b.inertia = [axial_inertia_for(float(cal1.mass[i]), float(cal1.inertia[i]), d),
-                     float(cal1.inertia[i]), float(cal1.inertia[i])]
+        b = _segment(parent, i, cal1, u.outer_radius)
         # x cross e and x cross e_perp: a positive angle moves the distal end along +e, +e_perp
         b.add_joint(name=f"hinge1_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -ez, ey],
                     stiffness=float(cal1.stiffness[i]))
         b.add_joint(name=f"hinge2_{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -ey, -ez],
                     stiffness=float(cal2.stiffness[i]))
-        b.add_geom(name=f"seg_{i}_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, float(cal1.length[i]), 0, 0],
-                   size=[u.outer_radius, 0, 0], contype=0, conaffinity=0, group=1, rgba=[0.75, 0.85, 0.95, 0.6])
         parent = b
     parent.add_site(name="tip", pos=[float(cal1.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
 
@@ -495,12 +489,7 @@ def _build_spec_3d(case: Case, designs: tuple[Design, Design]) -> mujoco.MjSpec:
         load.gainprm[0] = g.lam * case.tilt.lateral_load
         load.biastype = mujoco.mjtBias.mjBIAS_NONE
     if g.zeta:
-        axial = spec.add_actuator(name="axial_load", target="tip", trntype=mujoco.mjtTrn.mjTRN_SITE,
-                                  gear=[1, 0, 0, 0, 0, 0])
-        axial.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        axial.gainprm[0] = 0.0
-        axial.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        axial.biasprm[:3] = [-g.zeta, 0.0, 0.0]  # compressive, along the tip tangent (T cos alpha)
+        _follower_load(spec, g.zeta)  # T cos(alpha): the normal force's part along the pipette
     spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=mujoco.mjtObj.mjOBJ_SITE,
                     objname="tip")
     return spec

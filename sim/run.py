@@ -89,6 +89,15 @@ def _show_progress(steps: int, progress: bool | None) -> bool:
     return steps > PROGRESS_STEPS and sys.stderr.isatty() and "PYTEST_CURRENT_TEST" not in os.environ
 
 
+def _progress_bar(case: Case, steps: int, progress: bool | None):
+    """A tqdm bar for long runs on a terminal (None otherwise)."""
+    if not _show_progress(steps, progress):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=steps, unit="step", desc=f"mujoco {case.name}", leave=False)
+
+
 def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
              model: mujoco.MjModel | None = None, progress: bool | None = None, linear: bool | None = None) -> Run:
     """Drive the holder through the case's base history and record the stations (x* in [0, 1]).
@@ -101,16 +110,24 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     return _simulate(case, stations=stations, segments=segments, model=model, progress=progress, linear=linear)[0]
 
 
+def _kinematics(case: Case, linear: bool | None) -> bool:
+    """linear kinematics: as asked, else the case's fidelity's (pipette.KINEMATICS)."""
+    return pipette.KINEMATICS[case.mujoco.fidelity] == "linear" if linear is None else linear
+
+
+def _stations(stations: Sequence[float]) -> np.ndarray:
+    out = np.asarray(stations, dtype=float)
+    if np.any((out < 0) | (out > 1)):
+        raise SimulationError(f"stations {out}: must be in [0, 1] (x* = x / L)")
+    return out
+
+
 def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, model: mujoco.MjModel | None,
               progress: bool | None, linear: bool | None, reaction: bool = False) -> tuple[Run, np.ndarray | None]:
     """simulate(); with reaction=True also the pinned tip's lateral reaction (S,) in model force
     units at the output samples (`pin_reaction`; needs output samples that are states)."""
     t0 = time.perf_counter()
-    if linear is None:
-        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
-    stations = np.asarray(stations, dtype=float)
-    if np.any((stations < 0) | (stations > 1)):
-        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
+    linear, stations = _kinematics(case, linear), _stations(stations)
     cal_name = "given model"
     if model is None:
         des = pipette.design(case, segments=segments)
@@ -136,11 +153,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
 
     kept_t, kept_states = [0.0], [state.copy()]
     track = 0.0
-    bar = None
-    if _show_progress(steps, progress):
-        from tqdm import tqdm
-
-        bar = tqdm(total=steps, unit="step", desc=f"mujoco {case.name}", leave=False)
+    bar = _progress_bar(case, steps, progress)
     done = 0
     while done < steps:
         k = min(CHUNK, steps - done)
@@ -349,11 +362,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
     z: out_of_plane x the phase-shifted base), the chain starting at rest in its static equilibrium
     under the dead load; w_star (y) and w_z_star (z) from exact kinematics."""
     t0 = time.perf_counter()
-    if linear is None:
-        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
-    stations = np.asarray(stations, dtype=float)
-    if np.any((stations < 0) | (stations > 1)):
-        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
+    linear, stations = _kinematics(case, linear), _stations(stations)
     cal_name = "given model"
     if model is None:
         des = pipette.design_3d(case, segments=segments)
@@ -382,11 +391,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
     mujoco.mj_getState(model, data, state, spec_state)
     kept = [state.copy()]
     track = [0.0, 0.0]
-    bar = None
-    if _show_progress(steps, progress):
-        from tqdm import tqdm
-
-        bar = tqdm(total=steps, unit="step", desc=f"mujoco {case.name}", leave=False)
+    bar = _progress_bar(case, steps, progress)
     done = 0
     while done < steps:
         k = min(CHUNK, steps - done)
