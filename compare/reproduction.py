@@ -179,6 +179,24 @@ def measure(*, mujoco: bool = True) -> list[Row]:
     add(Row("Fig. 8", "axial force T at 65-66 % depth (eq. 2)", "3.96 uN", f"{t65 * 1e6:.2f} uN (cos theta)",
             "eq. (2) with the quoted r, d, h, theta, R = 50 um and k_D = 0.45 N/m does not give 3.96 uN; "
             f"with sin theta it gives {t65s * 1e6:.2f} uN"))
+
+    # ---- fluid damping, eqs. (13)-(15) (docs/variants/drag.md)
+    nl = F.load("fig5_empty_nonlinear_drag")
+    d15, p = nl.drag, nl.physical
+    tip = dataclasses.replace(d15, diameter=p.outer_diameter)
+    add(Row("Fluid damping", "eq. (15) coefficients from eqs. (13)-(14), water", "0.0075 U^2 + 0.0123 U^(4/3)",
+            f"{d15.quadratic:.4g} U^2 + {d15.power:.4g} U^(4/3)",
+            f"only with D = {d15.diameter * 1e6:g} um (rho = {d15.density:g}, mu = {d15.viscosity:g}); the "
+            f"{p.outer_diameter * 1e6:g} um tip gives {tip.quadratic:.4g} and {tip.power:.4g}"))
+    u0 = 2 * math.pi * p.amplitude * p.frequency
+    from scipy.optimize import brentq
+
+    u_match = brentq(lambda u: d15.equivalent_c(u) - 0.025, 1e-3, 1e3)
+    add(Row("Fluid damping", "linear c matching eq. (15)", "c ~ 0.025, good for Re up to 30",
+            f"c_eq = {d15.equivalent_c(u0):.4f} at U0 = {u0:.2f} m/s",
+            f"harmonic balance at the base's peak velocity (Re = {d15.density * u0 * d15.diameter / d15.viscosity:.1f}); "
+            f"c_eq = 0.025 needs U0 = {u_match:.2f} m/s (Re = {d15.density * u_match * d15.diameter / d15.viscosity:.0f}): "
+            "at the paper's a0 the linear c damps more than the law it stands for (pipette study nonlinear-drag)"))
     return rows
 
 
