@@ -372,6 +372,27 @@ def modes(case: Case, *, count: int = 10) -> list[Mode]:
 
 
 # ------------------------------------------------------------------------------ time factors
+ROTATION_BLOCK = 1024  # samples per cumulative-product block (round-off ~ block x 1e-16)
+
+
+def _rotations(wd: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos(wd t), sin(wd t): (M, S) for wd (M, 1), t (S,). On a uniform grid (every output grid)
+    e^{i wd t} is a running product of e^{i wd dt}, restarted exactly every ROTATION_BLOCK samples:
+    ~5x cheaper than cos and sin, and within ~1e-13 of them."""
+    n = t.size
+    dt = t[1] - t[0] if n > 1 else 0.0
+    if n < 64 or not np.allclose(np.diff(t), dt, rtol=1e-12, atol=0.0):
+        x = wd * t
+        return np.cos(x), np.sin(x)
+    z = np.empty((wd.shape[0], n), dtype=complex)
+    z[:] = np.exp(1j * wd * dt)
+    starts = np.arange(0, n, ROTATION_BLOCK)
+    z[:, starts] = np.exp(1j * wd * t[starts])
+    for s0 in starts:
+        np.cumprod(z[:, s0:s0 + ROTATION_BLOCK], axis=1, out=z[:, s0:s0 + ROTATION_BLOCK])
+    return z.real, z.imag
+
+
 def _transients(omega: np.ndarray, kappa: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """C_n(t) = e^{-kt/2} cosh(beta t), H_n(t) = e^{-kt/2} sinh(beta t)/beta: (M, S), real and
     continuous through critical damping (both are entire functions of beta^2)."""
@@ -383,8 +404,9 @@ def _transients(omega: np.ndarray, kappa: float, t: np.ndarray) -> tuple[np.ndar
     if under.any():
         wd = np.sqrt(-beta2[under])[:, None]
         env = np.exp(-kappa * t / 2)
-        C[under] = env * np.cos(wd * t)
-        H[under] = env * t * np.sinc(wd * t / math.pi)
+        cos, sin = _rotations(wd, t[0])
+        C[under] = env * cos
+        H[under] = (env / wd) * sin  # wd > 0 here: no 0/0
     if (~under).any():
         beta = np.sqrt(beta2[~under])[:, None]
         ep, em = np.exp((beta - kappa / 2) * t), np.exp((-beta - kappa / 2) * t)
