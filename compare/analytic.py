@@ -590,6 +590,12 @@ def _check_station(x: float) -> float:
     return x
 
 
+def solves(case: Case) -> bool:
+    """Whether the modal solution applies: a uniform tip and linear drag (else the callers that need
+    a reference, compare and sweeps, take compare/numeric.py's)."""
+    return case.profile is None and case.drag is None
+
+
 def _check_linear(case: Case) -> None:
     """The modal (Duhamel) solution needs a linear PDE; modes() stays: the drag's slope is 0 at rest."""
     if case.drag is not None:

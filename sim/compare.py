@@ -26,7 +26,7 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     solvers = {"numeric": lambda: numeric.trace(case, station=station),
                "mujoco": lambda: run.trace(case, station=station, segments=segments)}
     t0 = time.perf_counter()
-    if case.profile is not None or case.drag is not None:  # analytic refuses these: the FEM is the reference
+    if not analytic.solves(case):  # a profiled section or nonlinear drag: the FEM is the reference
         ref = numeric.trace(case, station=station)
         methods = [m for m in methods if m != "numeric"]
         report: dict[str, Any] = {"case": case.name, "station": station, "reference": "numeric",

@@ -52,13 +52,23 @@ def _state_size(model: mujoco.MjModel) -> int:
     return mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 
+def segment_count(model: mujoco.MjModel) -> int:
+    """N: the bodies seg_0 .. seg_{N-1} of the chain."""
+    return sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+
+
 def _layout(model: mujoco.MjModel) -> tuple[int, np.ndarray, np.ndarray]:
     """qpos addresses in the FULLPHYSICS state (time first): base, hinges (N,), segment lengths (N,)."""
-    n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+    n = segment_count(model)
     base = 1 + model.joint("base_slide").qposadr[0]
     hinges = 1 + np.array([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
-    lengths = np.array([model.body(f"seg_{i + 1}").pos[0] for i in range(n - 1)] + [model.site("tip").pos[0]])
-    return int(base), hinges, lengths
+    return int(base), hinges, segment_lengths(model)
+
+
+def segment_lengths(model: mujoco.MjModel) -> np.ndarray:
+    """(N,) segment lengths: the distance to the next segment's origin, the last one's to the tip site."""
+    n = segment_count(model)
+    return np.array([model.body(f"seg_{i + 1}").pos[0] for i in range(n - 1)] + [model.site("tip").pos[0]])
 
 
 def lateral(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -> np.ndarray:
@@ -122,6 +132,23 @@ def _stations(stations: Sequence[float]) -> np.ndarray:
     return out
 
 
+def _chunk(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, ctrl: np.ndarray, *, case: Case,
+           done: int, drag: "ChainDrag | None" = None) -> np.ndarray:
+    """The states (k, nstate) after each of the k = len(ctrl) steps from `state` (rollout in C, or a
+    Python mj_step loop when the nonlinear drag must be applied before each step); a NaN or a MuJoCo
+    warning stops the run with where it happened."""
+    k, dt = len(ctrl), float(model.opt.timestep)
+    if drag is None:
+        states = rollout.rollout(model, data, state, ctrl[None], nstep=k)[0][0]
+    else:
+        states = _advance_with_drag(model, data, state, ctrl, drag)
+    if not np.all(np.isfinite(states)):
+        raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
+                              f"(dt = {dt:g}, N = {segment_count(model)}): the run diverged")
+    check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+    return states
+
+
 def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, model: mujoco.MjModel | None,
               progress: bool | None, linear: bool | None, reaction: bool = False) -> tuple[Run, np.ndarray | None]:
     """simulate(); with reaction=True also the pinned tip's lateral reaction (S,) in model force
@@ -160,14 +187,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
         ctrl = np.zeros((k, model.nu))
         ctrl[:, i_drive] = drive.controls(case.base, timestep=dt, steps=k, amplitude=amp, servo_omega=omega_s,
                                           start=done)
-        if drag is None:
-            states = rollout.rollout(model, data, state, ctrl[None], nstep=k)[0][0]
-        else:
-            states = _advance_with_drag(model, data, state, ctrl, drag)
-        if not np.all(np.isfinite(states)):
-            raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} "
-                                  f"(dt = {dt:g}, N = {len(_layout(model)[1])}): the run diverged")
-        check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        states = _chunk(model, data, state, ctrl, case=case, done=done, drag=drag)
         n_idx = done + 1 + np.arange(k)
         ref = drive.references(case.base, timestep=dt, steps=n_idx, amplitude=amp)
         track = max(track, float(np.max(np.abs(states[:, base_i] - ref))) / amp)
@@ -224,7 +244,7 @@ class ChainDrag:
     """
 
     def __init__(self, case: Case, model: mujoco.MjModel, *, linear: bool):
-        n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
+        n = segment_count(model)
         self.a, self.b = units.model_drag_coefficients(case, linear=linear)
         self.base_v = int(model.joint("base_slide").dofadr[0])
         self.hinge_q = _contiguous([model.joint(f"hinge_{i}").qposadr[0] for i in range(n)])
@@ -309,8 +329,8 @@ def trace(case: Case, *, station: float = 1.0, segments: int | None = None, prog
 def positions(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -> np.ndarray:
     """Exact 3D kinematics: world positions (T, K, 3) of the material points at arc lengths
     `stations` (K,), from the segment frames of FULLPHYSICS states (T, nstate) (mj_kinematics)."""
-    n = sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_"))
-    h = np.array([model.body(f"seg_{i + 1}").pos[0] for i in range(n - 1)] + [model.site("tip").pos[0]])
+    h = segment_lengths(model)
+    n = len(h)
     s_nodes = np.concatenate([[0.0], np.cumsum(h)])
     seg = [int(np.clip(np.searchsorted(s_nodes, s, side="right") - 1, 0, n - 1)) for s in stations]
     bodies = [model.body(f"seg_{i}").id for i in seg]
@@ -400,12 +420,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
             ctrl[:, i_act] = drive.controls(base, timestep=dt, steps=k, amplitude=a, servo_omega=omega_s, start=done)
         if tl.lateral_load:
             ctrl[:, model.actuator("membrane_load").id] = amp
-        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
-        states = states[0]
-        if not np.all(np.isfinite(states)):
-            raise SimulationError(f"{case.name}: NaN/Inf in the MuJoCo state after step {done} (dt = {dt:g}): "
-                                  "the run diverged")
-        check_warnings(data, f"in {case.name} between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
+        states = _chunk(model, data, state, ctrl, case=case, done=done)
         n_idx = done + 1 + np.arange(k)
         for j, (_, base, a, adr) in enumerate(drives):
             ref = drive.references(base, timestep=dt, steps=n_idx, amplitude=a)
@@ -422,7 +437,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
         raise SimulationError(f"{case.name}: the holder missed the base history by {max(track):.3g} a0 "
                               f"(limit {TRACKING_LIMIT:g} a0) at dt = {dt:g}")
     pos = positions(kept, model, stations)
-    meta = {"segments": sum(1 for i in range(model.nbody) if model.body(i).name.startswith("seg_")),
+    meta = {"segments": segment_count(model),
             "timestep_star": dt, "calibration": cal_name, "steps": steps, "tracking_error": track[0],
             "tracking_error_z": track[1], "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp, "holder_mass": mass_b,

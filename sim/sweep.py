@@ -394,6 +394,12 @@ def method_label(method: str) -> str:
 
 
 # ---------------------------------------------------------------------------- one point
+def _analytic_solves(c: Case) -> bool:
+    from icsi_pipette.compare import analytic
+
+    return analytic.solves(c)
+
+
 def _solver(method: str) -> Callable[..., Trace]:
     return cli.load_target(TRACE.get(method, method))
 
@@ -426,7 +432,7 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
         lab = method_label(m)
         t0 = time.perf_counter()
         try:
-            if m == "analytic" and (c.profile is not None or c.drag is not None):  # analytic refuses these
+            if m == "analytic" and not _analytic_solves(c):  # the FEM stands in (analytic refuses)
                 row["analytic_solved_by"] = "numeric"
                 solver = _solver("numeric")
             else:
