@@ -52,8 +52,8 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
         t0 = time.perf_counter()
         rows, failed = [], 0
         with tempfile.TemporaryDirectory() as tmp:
-            for s in subs:
-                res = sweep.run(s, out_dir=tmp, workers=w, progress=False, plot=False)
+            # one executor for all sweeps, longest points first (what `pipette sweep fig7a fig7b fig7c` does)
+            for res in sweep.run_many(subs, out_dirs=[tmp] * len(subs), workers=w, progress=False, plot=False):
                 rows += res.rows
                 failed += res.failed
         wall = time.perf_counter() - t0

@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import scipy.linalg as sla
@@ -32,6 +32,7 @@ from icsi_pipette.models import units
 from icsi_pipette.models.case import BaseMotion, Case, Groups, planar_only
 from icsi_pipette.trace import Mode, Trace
 
+BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
 MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
 MAX_MODES = 400  # ceiling of the automatic choice
 TRUNCATION_TOL = 1e-4  # default target: truncation error of the trace / its peak
@@ -41,8 +42,8 @@ _TWO_PI = 2.0 * math.pi
 
 
 # ------------------------------------------------------------------------------ stable basis
-def _basis(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
-    """k-th x-derivative of the four basis functions: (M, P, 4) for a, b (M,) and x (P,).
+def _basis_parts(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+    """k-th x-derivative of the four basis functions: four (M, P) arrays for a, b (M,) and x (P,).
 
     cos(ax), sin(ax), c3 = (e^{-bx} + e^{-b(1-x)})/2, c4 = g (e^{-b(1-x)} - e^{-bx})/(2b) with
     g = max(b, 1): bounded by 1 for every b >= 0 (no cosh/sinh growth, no 0/0 at b = 0).
@@ -57,18 +58,60 @@ def _basis(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
     c3 = ((-b) ** k * e1 + b**k * e2) / 2
     g = np.maximum(b, 1.0)
     if k == 0:
-        z = b * (x - 0.5)
-        small = e2 * 0 + (b < 1e-4)
-        series = np.exp(-b / 2) * (x - 0.5) * (1 + z * z / 6)
-        direct = (e2 - e1) / (2 * np.where(b < 1e-4, 1.0, b))
-        c4 = g * np.where(small > 0, series, direct)
+        small = b[:, 0] < 1e-4
+        c4 = g * (e2 - e1) / (2 * np.where(small[:, None], 1.0, b))
+        if small.any():  # (e^{-b(1-x)} - e^{-bx}) / (2b) by its series: no 0/0
+            bs, z = b[small], b[small] * (x - 0.5)
+            c4[small] = g[small] * np.exp(-bs / 2) * (x - 0.5) * (1 + z * z / 6)
     else:
         c4 = g * b ** (k - 1) * (e2 - (-1) ** k * e1) / 2
-    return np.stack(np.broadcast_arrays(c1, c2, c3, c4), axis=-1)
+    return tuple(np.broadcast_to(c, np.broadcast_shapes(a.shape, x.shape)) for c in (c1, c2, c3, c4))
+
+
+def _basis(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+    """The four basis functions stacked: (M, P, 4) (see _basis_parts)."""
+    return np.stack(_basis_parts(a, b, x, k), axis=-1)
+
+
+def _combine(parts: tuple[np.ndarray, ...], c: np.ndarray) -> np.ndarray:
+    """sum_j parts_j c_j: (M, P) for basis parts (M, P) x 4 and coefficients c (M, 4)."""
+    out = parts[0] * c[:, 0, None]
+    for j in (1, 2, 3):
+        out += parts[j] * c[:, j, None]
+    return out
 
 
 def _b_of_a(a: np.ndarray, alpha2: float) -> np.ndarray:
     return np.sqrt(np.maximum(np.asarray(a, float) ** 2 - alpha2, 0.0))
+
+
+def _end_values(a: np.ndarray, b: np.ndarray, orders0: Sequence[int] = (0, 1, 2, 3),
+                orders1: Sequence[int] = (0, 1, 2, 3)) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+    """_basis at x = 0 (derivatives orders0) and x = 1 (orders1): two dicts k -> (M, 4), from one
+    cos, sin and exp per root (the root search evaluates these rows many times)."""
+    ca, sa, eb = np.cos(a), np.sin(a), np.exp(-b)
+    g = np.maximum(b, 1.0)
+    small = b < 1e-4
+    bs = np.where(small, 1.0, b)
+    # the 0/0-free c4 at x = 0 and 1: -/+ e^{-b/2} (1 + b^2/24) / 2 for small b (_basis_parts' series)
+    half = np.exp(-b / 2) * (1 + b * b / 24) / 2
+    ends = []
+    for x0, orders, e1, e2, trig in ((True, orders0, 1.0, eb, ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))),
+                                     (False, orders1, eb, 1.0, ((ca, sa), (-sa, ca), (-ca, -sa), (sa, -ca)))):
+        rows = {}
+        for k in orders:
+            ak = a**k
+            r = np.empty(a.shape + (4,))
+            r[:, 0], r[:, 1] = ak * trig[k][0], ak * trig[k][1]
+            r[:, 2] = ((-b) ** k * e1 + b**k * e2) / 2
+            if k == 0:
+                r[:, 3] = g * np.where(small, -half if x0 else half, (e2 - e1) / (2 * bs))
+            else:
+                r[:, 3] = g * b ** (k - 1) * (e2 - (-1) ** k * e1) / 2
+            rows[k] = r
+        ends.append(rows)
+    return ends[0], ends[1]
+
 
 
 def _bc_matrix(a: np.ndarray, alpha2: float, phi: float, tip: str, *, adjoint: bool = False) -> np.ndarray:
@@ -81,9 +124,7 @@ def _bc_matrix(a: np.ndarray, alpha2: float, phi: float, tip: str, *, adjoint: b
     a = np.atleast_1d(np.asarray(a, float))
     b = _b_of_a(a, alpha2)
     s = np.maximum(a, 1.0)[:, None]
-    zero, one = np.zeros(1), np.ones(1)
-    d0 = [_basis(a, b, zero, k)[:, 0, :] for k in (0, 1)]
-    d1 = [_basis(a, b, one, k)[:, 0, :] for k in range(4)]
+    d0, d1 = _end_values(a, b, (0, 1), (0, 1, 2, 3))
     rows = [d0[0], d0[1] / s]
     if tip == "pinned":
         rows += [d1[2] / s**2, d1[0]]
@@ -107,34 +148,35 @@ def _expected_index(a: float, tip: str) -> int:
 
 def _bisect(lo: np.ndarray, hi: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
     """Vectorised Illinois iteration (regula falsi that halves the stale end's value) on brackets
-    [lo, hi] of the determinant: keeps every root bracketed like bisection, converges superlinearly."""
+    [lo, hi] of the determinant: keeps every root bracketed like bisection, converges superlinearly.
+    Each step evaluates only the brackets not yet at round-off width."""
     lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
     if lo.size == 0:
         return lo
     flo, fhi = _det(lo, alpha2, phi, tip), _det(hi, alpha2, phi, tip)
     side = np.zeros(lo.size, int)  # which end moved last: -1 lo, +1 hi
+    active = np.arange(lo.size)
     for _ in range(100):
-        width = hi - lo
-        done = width <= 4 * np.finfo(float).eps * np.abs(hi)
-        if np.all(done):
+        active = active[hi[active] - lo[active] > 4 * np.finfo(float).eps * np.abs(hi[active])]
+        if active.size == 0:
             break
-        denom = fhi - flo
-        mid = np.where(denom != 0, hi - fhi * width / np.where(denom != 0, denom, 1.0), 0.5 * (lo + hi))
+        l, h, fl, fh, sd = lo[active], hi[active], flo[active], fhi[active], side[active]
+        denom = fh - fl
+        mid = np.where(denom != 0, h - fh * (h - l) / np.where(denom != 0, denom, 1.0), 0.5 * (l + h))
         # fall back to bisection where the secant leaves the bracket or stalls at an end
-        bad = ~((mid > lo) & (mid < hi))
-        mid = np.where(bad, 0.5 * (lo + hi), mid)
+        mid = np.where((mid > l) & (mid < h), mid, 0.5 * (l + h))
         fm = _det(mid, alpha2, phi, tip)
-        left = np.sign(fm) == np.sign(flo)  # the root is in [mid, hi]
-        lo, flo_new = np.where(left & ~done, mid, lo), np.where(left & ~done, fm, flo)
-        hi, fhi_new = np.where(~left & ~done, mid, hi), np.where(~left & ~done, fm, fhi)
+        left = np.sign(fm) == np.sign(fl)  # the root is in [mid, hi]
+        l, fl_new = np.where(left, mid, l), np.where(left, fm, fl)
+        h, fh_new = np.where(~left, mid, h), np.where(~left, fm, fh)
         # Illinois: the end that did not move twice running has its value halved
-        fhi_new = np.where(left & (side == -1) & ~done, 0.5 * fhi_new, fhi_new)
-        flo_new = np.where(~left & (side == 1) & ~done, 0.5 * flo_new, flo_new)
-        side = np.where(done, side, np.where(left, -1, 1))
-        flo, fhi = flo_new, fhi_new
+        fh_new = np.where(left & (sd == -1), 0.5 * fh_new, fh_new)
+        fl_new = np.where(~left & (sd == 1), 0.5 * fl_new, fl_new)
         exact = fm == 0
-        lo, hi = np.where(exact, mid, lo), np.where(exact, mid, hi)
+        lo[active], hi[active] = np.where(exact, mid, l), np.where(exact, mid, h)
+        flo[active], fhi[active], side[active] = fl_new, fh_new, np.where(left, -1, 1)
     return 0.5 * (lo + hi)
+
 
 
 def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -> list[float]:
@@ -278,7 +320,7 @@ class EigenSolution:
     def shapes(self, x: np.ndarray, *, derivative: int = 0, adjoint: bool = False) -> np.ndarray:
         """X_n(x) (or Y_n): (M, P)."""
         c = self.cy if adjoint else self.cx
-        return np.einsum("mpj,mj->mp", _basis(self.a, self.b, np.atleast_1d(x), derivative), c)
+        return _combine(_basis_parts(self.a, self.b, np.atleast_1d(x), derivative), c)
 
     def coefficients(self, projection: str) -> np.ndarray:
         """gamma_n (M,) of the adjoint projection, or the paper's int f X_n / int X_n^2."""
@@ -320,6 +362,61 @@ def _check_groups(groups: Groups) -> None:
         raise PipetteError(f"tip = {groups.tip!r}: accepted: free, spring, pinned")
 
 
+def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """int_0^1 phi_i phi_j dx of each mode's four basis functions: (M, 4, 4), in closed form.
+
+    With E1 = e^{-bx}, E2 = e^{-b(1-x)}: phi_3 = (E1 + E2)/2, phi_4 = g (E2 - E1)/(2b); the
+    differences that cancel as b -> 0 are written with (1 - e^{-b})/b and sinh(b)/b - 1."""
+    ca, sa, s2a = np.cos(a), np.sin(a), np.sin(2 * a)
+    eb = np.exp(-b)
+    g = np.maximum(b, 1.0)
+    d = a * a + b * b
+    pos = b > 0
+    bp = np.where(pos, b, 1.0)
+    e1b = np.where(pos, -np.expm1(-b) / bp, 1.0)  # (1 - e^{-b}) / b
+    c1, s1 = (b - eb * (b * ca - a * sa)) / d, (a - eb * (a * ca + b * sa)) / d  # int cos E1, sin E1
+    c2, s2 = (b * ca + a * sa - b * eb) / d, (b * sa - a * ca + a * eb) / d  # int cos E2, sin E2
+    q = np.where(pos, -np.expm1(-2 * b) / (2 * bp), 1.0)  # int E1^2 = int E2^2; int E1 E2 = e^{-b}
+    # (int E1^2 - int E1 E2) / b^2 = e^{-b} (sinh(b)/b - 1) / b^2: its series below b = 0.1
+    small = b < 0.1
+    bb = np.where(small, b, 0.0) ** 2
+    series = (1 + bb / 20 * (1 + bb / 42 * (1 + bb / 72 * (1 + bb / 110)))) / 6
+    qp_b2 = np.where(small, eb * series, (q - eb) / np.where(small, 1.0, b * b))
+    out = np.empty(a.shape + (4, 4))
+    out[:, 0, 0] = 0.5 + s2a / (4 * a)
+    out[:, 1, 1] = 0.5 - s2a / (4 * a)
+    out[:, 0, 1] = sa * sa / (2 * a)
+    out[:, 0, 2], out[:, 1, 2] = (c1 + c2) / 2, (s1 + s2) / 2
+    out[:, 0, 3] = g * ((ca - 1) * (1 + eb) + a * sa * e1b) / (2 * d)  # g (c2 - c1) / (2b)
+    out[:, 1, 3] = g * (sa * (1 + eb) - a * (ca + 1) * e1b) / (2 * d)  # g (s2 - s1) / (2b)
+    out[:, 2, 2] = (q + eb) / 2
+    out[:, 3, 3] = g * g * qp_b2 / 2
+    out[:, 2, 3] = 0.0  # (E1 + E2)(E2 - E1) integrates to zero (x -> 1 - x symmetry)
+    for i, j in ((0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)):
+        out[:, j, i] = out[:, i, j]
+    return out
+
+
+def _projections(groups: Groups, omega: np.ndarray, cx: np.ndarray, cy: np.ndarray, d0: list[np.ndarray],
+                 d1: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """int f Y_n and int f X_n (M,) from boundary terms (no quadrature; docs/ANALYTIC.md).
+
+    f is static (L f = 0 with L = lam d^4/dx^4 + zeta d^2/dx^2) and L X_n = omega_n^2 X_n (Y_n
+    alike), so integrating int Y_n L f = 0 by parts leaves omega_n^2 int f Y_n = -[B]_0^1 with
+    B = lam (Y f3 - Y1 f2 + Y2 f1 - Y3 f) + zeta (Y f1 - Y1 f) (digits: derivative orders). At
+    x = 0 (Y = Y1 = 0, f = 1, f1 = 0) B = -lam Y3(0); at x = 1 the adjoint conditions make B
+    vanish. For X_n, which has f's (direct) conditions, B(1) = zeta (X f1 - X1 f)(1). So
+        int f Y_n = -lam Y_n3(0) / omega_n^2,   int f X_n = -(lam X_n3(0) + zeta (X_n f1 - X_n1 f)(1)) / omega_n^2."""
+    lam, zeta = groups.lam, groups.zeta
+    w2 = omega * omega
+    one = np.ones(1)
+    f1, df1 = steady_shape(groups, one)[0], steady_shape(groups, one, derivative=1)[0]
+    y3 = np.einsum("mj,mj->m", d0[3], cy)
+    x3 = np.einsum("mj,mj->m", d0[3], cx)
+    x1, dx1 = np.einsum("mj,mj->m", d1[0], cx), np.einsum("mj,mj->m", d1[1], cx)
+    return -lam * y3 / w2, -(lam * x3 + zeta * (x1 * df1 - dx1 * f1)) / w2
+
+
 @functools.lru_cache(maxsize=64)
 def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
     """The first `count` modes, adjoint modes and projections of f (cached per frozen Groups)."""
@@ -333,24 +430,27 @@ def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
     omega = math.sqrt(groups.lam) * a * b
     cx = _null_vectors(a, alpha2, phi, groups.tip, False)
     cy = cx.copy() if (groups.tip == "pinned" or alpha2 == 0.0) else _null_vectors(a, alpha2, phi, groups.tip, True)
-    xq, wq = _gauss(float(a[-1]))
-    X = np.einsum("mpj,mj->mp", _basis(a, b, xq, 0), cx)
-    Y = np.einsum("mpj,mj->mp", _basis(a, b, xq, 0), cy)
-    nx, ny = np.sqrt((X**2) @ wq), np.sqrt((Y**2) @ wq)
-    one = np.ones(1)
-    tipval = np.einsum("mj,mj->m", _basis(a, b, one, 0)[:, 0, :], cx) / nx
-    slope = np.einsum("mj,mj->m", _basis(a, b, one, 1)[:, 0, :], cx) / nx
+    # norms and projections in closed form (no quadrature grid growing with the mode count):
+    # the basis's Gram matrices, and f's projections from boundary terms (_projections)
+    gram = _gram(a, b)
+    nx = np.sqrt(np.einsum("mi,mij,mj->m", cx, gram, cx))
+    ny = np.sqrt(np.einsum("mi,mij,mj->m", cy, gram, cy))
+    d0, d1 = _end_values(a, b)
+    tipval = np.einsum("mj,mj->m", d1[0], cx) / nx
+    slope = np.einsum("mj,mj->m", d1[1], cx) / nx
     sx = np.where(np.abs(tipval) > 1e-6, np.sign(tipval), np.sign(slope))
-    cx, X = cx * (sx / nx)[:, None], X * (sx / nx)[:, None]
-    cy, Y = cy / ny[:, None], Y / ny[:, None]
-    G = (X * wq) @ Y.T
-    sy = np.sign(np.diag(G))
-    cy, Y, G = cy * sy[:, None], Y * sy[:, None], G * sy[None, :]
+    cx, cy = cx * (sx / nx)[:, None], cy / ny[:, None]
+    norm_xy = np.einsum("mi,mij,mj->m", cx, gram, cy)
+    sy = np.sign(norm_xy)
+    cy, norm_xy = cy * sy[:, None], norm_xy * sy
+    fy, gamma_paper = _projections(groups, omega, cx, cy, d0, d1)
+    gamma = fy / norm_xy
+    # biorthogonality (a check on the roots and null vectors) by quadrature over the first modes
+    k = min(len(a), BIORTHOGONALITY_MODES)
+    xq, wq = _gauss(float(a[k - 1]))
+    parts = _basis_parts(a[:k], b[:k], xq, 0)
+    G = (_combine(parts, cx[:k]) * wq) @ _combine(parts, cy[:k]).T
     off = G - np.diag(np.diag(G))
-    f = steady_shape(groups, xq)
-    norm_xy = np.diag(G).copy()
-    gamma = (Y @ (wq * f)) / norm_xy
-    gamma_paper = X @ (wq * f)
     return EigenSolution(groups=groups, a=a, b=b, omega=omega, cx=cx, cy=cy, norm_xy=norm_xy, gamma=gamma,
                          gamma_paper=gamma_paper, biorthogonality=float(np.max(np.abs(off), initial=0.0)))
 

@@ -134,10 +134,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         os.environ.setdefault(var, "1")
     from icsi_pipette.sim import sweep
 
-    sw = sweep.load(args.sweep)
-    res = sweep.run(sw, out_dir=args.out or f"out/{sw.name}", workers=args.workers, scheduler=args.scheduler,
-                    retry_failed=args.retry_failed, progress=not args.quiet)
-    print(json.dumps(res.summary(), indent=2))
+    sweeps = [sweep.load(name) for name in args.sweep]  # all validated before any point runs
+    results = sweep.run_many(sweeps, out_dirs=[args.out or f"out/{sw.name}" for sw in sweeps], workers=args.workers,
+                             scheduler=args.scheduler, retry_failed=args.retry_failed, progress=not args.quiet)
+    summaries = [r.summary() for r in results]
+    print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
     return 0
 
 
@@ -222,8 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_trace)
 
     s = sub.add_parser("sweep", help="run a parameter sweep: one CSV row per point, and a plot")
-    s.add_argument("sweep", help="sweep file or bundled sweep name (fig7a, fig7b, fig7c, fig8)")
-    s.add_argument("--out", help="output folder (default out/<sweep name>); holds the CSV, PNG and resume journal")
+    s.add_argument("sweep", nargs="+", help="sweep files or bundled sweep names (fig7a, fig7b, fig7c, fig8); "
+                   "several share one executor, longest points first")
+    s.add_argument("--out", help="output folder (default out/<sweep name>); holds the CSVs, PNGs and resume journals")
     par = s.add_mutually_exclusive_group()
     par.add_argument("--workers", type=_positive_int, default=1, help="processes on this machine (default 1: serial)")
     par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")

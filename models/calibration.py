@@ -106,23 +106,25 @@ class ChainCalibration:
 
 
 # ------------------------------------------------------------------------------ exact beam
-def _bc_matrix(mu: float, g: Groups) -> tuple[np.ndarray, np.ndarray]:
+def _bc_matrix(mu, g: Groups) -> tuple[np.ndarray, np.ndarray]:
     """4x4 boundary rows of lam X'''' + zeta X'' + mu X = 0 on the bounded basis
-    (e^{-ax}, e^{a(x-1)}, cos bx, sin bx), rows X(0), X'(0), X''(1), tip; and the row X(1) (4,)."""
+    (e^{-ax}, e^{a(x-1)}, cos bx, sin bx), rows X(0), X'(0), X''(1), tip; and the row X(1) (4,).
+    An array mu (K,) gives (K, 4, 4) and (K, 4): a whole frequency scan in one call."""
     lam, zeta = g.lam, g.zeta
-    disc = math.sqrt(zeta * zeta - 4.0 * lam * mu)
-    a = math.sqrt(max(-zeta + disc, 0.0) / (2.0 * lam))
-    b = math.sqrt((zeta + disc) / (2.0 * lam))
+    mu = np.asarray(mu, float)
+    disc = np.sqrt(zeta * zeta - 4.0 * lam * mu)
+    a = np.sqrt(np.maximum(-zeta + disc, 0.0) / (2.0 * lam))
+    b = np.sqrt((zeta + disc) / (2.0 * lam))
 
     def row(x: float, d: int) -> np.ndarray:
-        e1, e2 = math.exp(-a * x), math.exp(a * (x - 1.0))
-        c, s = math.cos(b * x), math.sin(b * x)
+        e1, e2 = np.exp(-a * x), np.exp(a * (x - 1.0))
+        c, s = np.cos(b * x), np.sin(b * x)
         trig_c = (c, -b * s, -b * b * c, b**3 * s)[d]
         trig_s = (s, b * c, -b * b * s, -b**3 * c)[d]
-        return np.array([(-a) ** d * e1, a**d * e2, trig_c, trig_s])
+        return np.stack([(-a) ** d * e1, a**d * e2, trig_c, trig_s], axis=-1)
 
     tip = {"free": row(1.0, 3), "spring": row(1.0, 3) - g.phi * row(1.0, 0), "pinned": row(1.0, 0)}[g.tip]
-    return np.array([row(0.0, 0), row(0.0, 1), row(1.0, 2), tip]), row(1.0, 0)
+    return np.stack([row(0.0, 0), row(0.0, 1), row(1.0, 2), tip], axis=-2), row(1.0, 0)
 
 
 def beam_transfer(mu: float, g: Groups) -> float:
@@ -162,7 +164,7 @@ def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
 
     k = np.arange(0.05, (count + 2.5) * math.pi, 0.02)  # wavenumbers; roots ~ pi apart
     oms = math.sqrt(g.lam) * k**2
-    d = np.array([det(o) for o in oms])
+    d = np.linalg.det(_bc_matrix(-oms * oms, g)[0])  # the whole scan in one batched call
     idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
     # the n-th root lies below (n + 1/4) pi for every tip (free (n - 1/2) pi ... pinned (n + 1/4) pi);
     # past flutter modes 1 and 2 leave the real axis and the count below (count + 0.35) pi falls short

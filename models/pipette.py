@@ -54,6 +54,9 @@ HOLDER_MASS = 1.0e4  # x the chain's mass: the chain's reaction barely disturbs 
 HOLDER_INERTIA = 1.0e-6  # tiny: the holder's inertia box (d ~ 2e-5) gets ~no fluid drag
 SERVO_OMEGA = 20.0  # rad per unit t*: critically damped holder servo on top of the feedforward
 STABILITY_MARGIN = 0.75  # automatic dt = margin * (stable limit of semi-implicit Euler)
+# automatic dt also keeps kappa dt <= DRAG_STEP: the explicit drag's error grows ~ (kappa dt)^2..3 (fig7b,
+# empty tip, c = 1: e_max 6.8 % at kappa dt 0.26, 1.6 % at 0.1, 0.72 % at 0.07, 0.24 % at 0.05; docs/MUJOCO.md)
+DRAG_STEP = 0.07
 ANCHOR_MASS = 1.0e-2  # pinned tip: the axially sliding anchor of the connect constraint
 INTEGRATOR = mujoco.mjtIntegrator.mjINT_EULER
 
@@ -199,13 +202,17 @@ def output_interval(case: Case) -> float:
 
 def timestep_for(case: Case, segments: int) -> float:
     """dt (units of 1/f0): the case's timestep_star, else STABILITY_MARGIN x the stable limit of
-    the plain chain, shortened so that it divides the output interval (no interpolation)."""
+    the plain chain, at most DRAG_STEP / kappa, shortened so that it divides the output interval
+    (no interpolation)."""
     g = case.groups
     if case.mujoco.timestep_star is not None:
         return float(case.mujoco.timestep_star)
     limit = stable_limit(highest_frequency(plain_calibration(g, segments, case.profile), g), g.kappa)
     out = output_interval(case)
-    return out / math.ceil(out / (STABILITY_MARGIN * limit))
+    target = STABILITY_MARGIN * limit
+    if g.kappa * target > DRAG_STEP:
+        target = DRAG_STEP / g.kappa
+    return out / math.ceil(out / target)
 
 
 def discrete_damping(kappa: float, dt: float) -> float:

@@ -40,7 +40,7 @@ import os
 import pathlib
 import sys
 import time
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -604,18 +604,48 @@ def run(sweep: Sweep, *, out_dir: str | os.PathLike, workers: int = 1, scheduler
     workers > 1: a process pool on this machine; scheduler: a Dask scheduler address
     (tcp://host:port). On an interrupt the finished rows are kept (journal and a partial CSV).
     """
-    if workers < 1:
-        raise PipetteError(f"--workers {workers}: must be >= 1")
+    return run_many([sweep], out_dirs=[out_dir], workers=workers, scheduler=scheduler, progress=progress,
+                    retry_failed=retry_failed, plot=plot)[0]
+
+
+def cost_estimate(task: dict[str, Any]) -> float:
+    """A point's relative cost, for ordering only (longest first keeps both workers busy to the end):
+    the MuJoCo chain's steps x N^2 (the automatic N and dt of pipette.design, from the plain chain),
+    else the number of output samples. Never raises (0 when the estimate itself fails)."""
+    c: Case = task["case"]
+    try:
+        if any(m == "mujoco" for m in task["methods"]) and c.tilt is None:
+            from icsi_pipette.models import pipette
+
+            n = pipette.segments_for(c)
+            return float(c.time_grid()[-1] / pipette.timestep_for(c, n) * n * n)
+        return float(c.samples)
+    except Exception:  # an invalid point fails in evaluate, with its message
+        return 0.0
+
+
+@dataclasses.dataclass
+class _Job:
+    """One sweep's side of a run: its files, finished rows and the tasks still to compute."""
+
+    sweep: Sweep
+    csv: pathlib.Path
+    png: pathlib.Path
+    journal: pathlib.Path
+    rows: dict[int, dict[str, Any]]
+    tasks: list[dict[str, Any]]
+    reused: int
+    computed: int = 0
+    fd: int = -1
+
+
+def _prepare(sweep: Sweep, out_dir: str | os.PathLike, retry_failed: bool) -> _Job:
     for pt in sweep.points:  # rows carry in-plane peaks and shear only
         if pt.case is not None:
             case_mod.planar_only(pt.case, f"sweep {sweep.name}")
-    if scheduler is not None and workers > 1:
-        raise PipetteError("--workers and --scheduler: give one (the Dask cluster has its own workers)")
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    csv_path, png_path = out / f"{sweep.name}.csv", out / f"{sweep.name}.png"
     journal = out / f"{sweep.name}.journal.jsonl"
-    t_start = time.perf_counter()
     done = read_journal(journal)
     rows: dict[int, dict[str, Any]] = {}
     tasks = []
@@ -629,42 +659,94 @@ def run(sweep: Sweep, *, out_dir: str | os.PathLike, workers: int = 1, scheduler
             tasks.append({"index": pt.index, "key": pt.key, "values": pt.values, "case": pt.case,
                           "methods": sweep.methods, "station": sweep.station})
     reused = len(rows) - sum(1 for p in sweep.points if p.case is None)
-    executor, name = ((_dask, "dask") if scheduler else (_processes, f"processes({workers})") if workers > 1
-                      else (_serial, "serial"))
-    from tqdm import tqdm
+    return _Job(sweep=sweep, csv=out / f"{sweep.name}.csv", png=out / f"{sweep.name}.png", journal=journal,
+                rows=rows, tasks=tasks, reused=reused)
 
-    bar = tqdm(total=len(sweep.points), initial=len(rows), desc=sweep.name, unit="pt", file=sys.stderr,
-               disable=not progress, dynamic_ncols=True)
-    computed = 0
-    fd = os.open(journal, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+
+def _open_journal(path: pathlib.Path) -> int:
+    fd = os.open(path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
     size = os.fstat(fd).st_size
     if size and os.pread(fd, 1, size - 1) != b"\n":
         os.write(fd, b"\n")  # end a torn last line, so the next row starts on its own line
-    try:
-        if tasks:
-            for row in executor(tasks, workers, scheduler):
-                _append(fd, row)
-                rows[row["index"]] = row
-                computed += 1
-                bar.update(1)
-    finally:
-        os.close(fd)
-        bar.close()
-        ordered = [rows[i] for i in sorted(rows)]
-        write_csv(csv_path, sweep.columns(), ordered)
-        complete = len(rows) == len(sweep.points)
-        made_plot = None
-        if plot and any(r.get("status") == "ok" for r in ordered):
-            try:
-                from icsi_pipette.sim import sweep_plot
+    return fd
 
-                sweep_plot.plot(sweep, ordered, png_path)
-                made_plot = png_path
-            except Exception as e:  # the CSV is the result; a plot failure is reported, not fatal
-                print(f"pipette: warning: plot not written: {_one_line(e)}", file=sys.stderr)
+
+def _finish(job: _Job, plot: bool, wall_s: float, executor: str) -> Result:
+    ordered = [job.rows[i] for i in sorted(job.rows)]
+    write_csv(job.csv, job.sweep.columns(), ordered)
+    made_plot = None
+    if plot and any(r.get("status") == "ok" for r in ordered):
+        try:
+            from icsi_pipette.sim import sweep_plot
+
+            sweep_plot.plot(job.sweep, ordered, job.png)
+            made_plot = job.png
+        except Exception as e:  # the CSV is the result; a plot failure is reported, not fatal
+            print(f"pipette: warning: plot not written: {_one_line(e)}", file=sys.stderr)
     failed = sum(1 for r in ordered if r.get("status") != "ok")
-    return Result(sweep=sweep.name, rows=ordered, csv=csv_path, plot=made_plot, journal=journal, computed=computed,
-                  reused=reused, failed=failed, wall_s=time.perf_counter() - t_start, executor=name, complete=complete)
+    return Result(sweep=job.sweep.name, rows=ordered, csv=job.csv, plot=made_plot, journal=job.journal,
+                  computed=job.computed, reused=job.reused, failed=failed, wall_s=wall_s, executor=executor,
+                  complete=len(job.rows) == len(job.sweep.points))
+
+
+def run_many(sweeps: Sequence[Sweep], *, out_dirs: Sequence[str | os.PathLike], workers: int = 1,
+             scheduler: str | None = None, progress: bool = True, retry_failed: bool = False,
+             plot: bool = True) -> list[Result]:
+    """Run several sweeps on one executor (one pool for all their points); one Result per sweep.
+
+    out_dirs: one folder per sweep (the same folder for several is fine; names must then differ).
+    A point shared by two sweeps (same key: same case, methods, station) is computed once. Parallel
+    executors get the points longest first (cost_estimate), so no worker idles behind the last
+    stiff-spring point; the rows do not depend on the order. Each Result's wall_s is the whole run's.
+    """
+    if workers < 1:
+        raise PipetteError(f"--workers {workers}: must be >= 1")
+    if scheduler is not None and workers > 1:
+        raise PipetteError("--workers and --scheduler: give one (the Dask cluster has its own workers)")
+    if len(out_dirs) != len(sweeps):
+        raise PipetteError(f"out_dirs: {len(out_dirs)} folders for {len(sweeps)} sweeps (accepted: one per sweep)")
+    places = [(pathlib.Path(d).resolve(), s.name) for d, s in zip(out_dirs, sweeps)]
+    if len(set(places)) != len(places):
+        dup = next(p for p in places if places.count(p) > 1)
+        raise PipetteError(f"sweep {dup[1]!r} twice in {dup[0]} (accepted: distinct sweep names per folder)")
+    t_start = time.perf_counter()
+    jobs = [_prepare(s, d, retry_failed) for s, d in zip(sweeps, out_dirs)]
+    wanted: dict[str, list[tuple[_Job, dict[str, Any]]]] = {}
+    for job in jobs:
+        for t in job.tasks:
+            wanted.setdefault(t["key"], []).append((job, t))
+    unique = [v[0][1] for v in wanted.values()]
+    parallel = scheduler is not None or workers > 1
+    if parallel:
+        unique.sort(key=cost_estimate, reverse=True)
+    executor, name = ((_dask, "dask") if scheduler else (_processes, f"processes({workers})") if parallel
+                      else (_serial, "serial"))
+    from tqdm import tqdm
+
+    label = jobs[0].sweep.name if len(jobs) == 1 else f"{len(jobs)} sweeps"
+    bar = tqdm(total=sum(len(j.sweep.points) for j in jobs), initial=sum(len(j.rows) for j in jobs), desc=label,
+               unit="pt", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    try:
+        for job in jobs:
+            job.fd = _open_journal(job.journal)
+        if unique:
+            for row in executor(unique, workers, scheduler):
+                first = wanted[row["key"]][0][1]
+                for job, t in wanted[row["key"]]:  # the same numbers under each sweep's own labels
+                    r = {k: v for k, v in row.items() if k not in first["values"]}
+                    r = {**r, "index": t["index"], **t["values"]}
+                    _append(job.fd, r)
+                    job.rows[t["index"]] = r
+                    job.computed += 1
+                    bar.update(1)
+    finally:
+        for job in jobs:
+            if job.fd >= 0:
+                os.close(job.fd)
+        bar.close()
+        wall = time.perf_counter() - t_start
+        results = [_finish(job, plot, wall, name) for job in jobs]
+    return results
 
 
 def _cell(v: Any) -> str:

@@ -263,3 +263,29 @@ def test_bad_station(station):
 def test_bad_group_names_the_field(field, value):
     with pytest.raises(PipetteError, match=rf"^{field} = .*accepted: finite and >= 0"):
         an.eigen(_groups(**{field: value}), 4)
+
+
+@pytest.mark.parametrize("tip, zeta", [("free", 0.0), ("spring", 1.204), ("pinned", 0.5), ("spring", 0.0)])
+def test_closed_form_norms_and_projections_match_quadrature(tip, zeta):
+    """eigen's Gram-matrix norms and boundary-term projections of f against direct Gauss
+    quadrature of the same modes (the one place the integrals are formed), 400 modes."""
+    g = _groups(lam=5.38, zeta=zeta, phi=7244.0 if tip == "spring" else 0.0, tip=tip)
+    e = an.eigen(g, 400)
+    xq, wq = an._gauss(float(e.a[-1]))
+    X, Y = e.shapes(xq), e.shapes(xq, adjoint=True)
+    f = an.steady_shape(g, xq)
+    assert (X**2) @ wq == pytest.approx(1.0, abs=1e-12)
+    assert (Y**2) @ wq == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(np.sum(X * Y * wq, axis=1), e.norm_xy, rtol=0, atol=1e-12)
+    scale = np.abs(e.gamma).max()
+    np.testing.assert_allclose((Y @ (wq * f)) / e.norm_xy, e.gamma, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(X @ (wq * f), e.gamma_paper, rtol=0, atol=1e-12 * scale)
+
+
+def test_gram_near_zero_b():
+    """The basis Gram matrix where b = sqrt(a^2 - zeta/lam) -> 0 (series branch) and above it."""
+    a = np.array([2.0, 2.0, 2.0, 2.0, 3.5, 40.0])
+    b = np.array([0.0, 1e-7, 0.0999, 0.1001, 2.0, 39.0])
+    xq, wq = an._gauss(float(a.max()))
+    parts = np.array(an._basis_parts(a, b, xq, 0))
+    np.testing.assert_allclose(an._gram(a, b), np.einsum("imp,jmp,p->mij", parts, parts, wq), rtol=0, atol=1e-14)

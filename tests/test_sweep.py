@@ -247,7 +247,46 @@ def test_cli_sweep(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["points"] == 2 and out["computed"] == 2 and out["failed"] == 0
     assert (tmp_path / "o" / "s.png").is_file() and (tmp_path / "o" / "s.csv").is_file()
+    two = tmp_path / "t.toml"
+    two.write_text(path.read_text().replace("[0.01, 0.1]", "[0.1, 0.3]"))
+    assert cli.main(["sweep", str(path), str(two), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)  # one summary per sweep; s's rows come from its journal
+    assert [(o["sweep"], o["computed"], o["reused"]) for o in out] == [("s", 0, 2), ("t", 2, 0)]
     path.write_text('[sweep]\nbase = "fig6_mercury"\n[vary.medium]\ndamping = {start = 1, stop = 2, num = -3}\n')
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert "vary.medium.damping.num" in err and "\n" not in err
+
+
+def test_several_sweeps_share_one_pool_and_their_common_points(tmp_path, monkeypatch):
+    """run_many: the rows of each sweep are those of its own serial run; a point two sweeps share
+    is computed once and filed under each sweep's own labels and index."""
+    a = sweep.from_dict(_sweep(name="a", vary={"membrane": {"stiffness": [0.1, 1.0]}}))
+    b = sweep.from_dict(_sweep(name="b", vary={"membrane": {"stiffness": [1.0, 3.0, 0.2]}}))
+    shared = {p.key for p in a.points} & {p.key for p in b.points}
+    assert len(shared) == 1  # k_L = 1.0 in both
+    calls = []
+    real = sweep.evaluate
+    monkeypatch.setattr(sweep, "evaluate", lambda t: calls.append(t["key"]) or real(t))
+    res = sweep.run_many([a, b], out_dirs=[tmp_path / "m", tmp_path / "m"], progress=False)
+    assert len(calls) == 4 and sorted(calls) == sorted(set(calls))  # 5 points, 4 distinct
+    assert [r.computed for r in res] == [2, 3] and all(r.complete and r.failed == 0 for r in res)
+    monkeypatch.setattr(sweep, "evaluate", real)
+    for s, r in zip((a, b), res):
+        alone = sweep.run(s, out_dir=tmp_path / f"alone_{s.name}", progress=False)
+        assert _numbers(r.csv) == _numbers(alone.csv)
+    row_b = next(x for x in sweep.read_csv(res[1].csv) if x["key"] in shared)
+    assert row_b["index"] == "0" and row_b["membrane.stiffness"] == "1.0"
+    procs = sweep.run_many([a, b], out_dirs=[tmp_path / "p", tmp_path / "p"], workers=2, progress=False)
+    assert [_numbers(r.csv) for r in procs] == [_numbers(r.csv) for r in res]
+    with pytest.raises(PipetteError, match="twice"):
+        sweep.run_many([a, a], out_dirs=[tmp_path / "m", tmp_path / "m"], progress=False)
+
+
+def test_longest_points_first():
+    """The pool's order: a stiff tip spring (N raised, dt shortened) is the costliest point."""
+    s = sweep.load("fig7a")
+    by_k = {(p.values["fill.material"], p.values["membrane.stiffness"]): p for p in s.points}
+    tasks = [{"case": by_k[("empty", k)].case, "methods": s.methods} for k in (0.01, 100.0)]
+    soft, stiff = (sweep.cost_estimate(t) for t in tasks)
+    assert stiff > 50 * soft > 0  # N 52 vs 16 and a ~10x shorter dt
