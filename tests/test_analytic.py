@@ -265,7 +265,7 @@ def test_bad_group_names_the_field(field, value):
         an.eigen(_groups(**{field: value}), 4)
 
 
-@pytest.mark.parametrize("tip, zeta", [("free", 0.0), ("spring", 1.204), ("pinned", 0.5), ("spring", 0.0)])
+@pytest.mark.parametrize("tip, zeta", [("free", 0.0), ("free", 1.0), ("spring", 1.204), ("pinned", 0.5), ("spring", 0.0)])
 def test_closed_form_norms_and_projections_match_quadrature(tip, zeta):
     """eigen's Gram-matrix norms and boundary-term projections of f against direct Gauss
     quadrature of the same modes (the one place the integrals are formed), 400 modes."""
