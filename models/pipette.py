@@ -46,6 +46,7 @@ from icsi_pipette.models import units as units_mod
 from icsi_pipette.models.case import Case, Groups, Profile, planar_only
 
 SEGMENTS = {"default": 16, "high": 32}  # N per fidelity (docs/MUJOCO.md, section 6)
+FREE_SEGMENTS_STEP = 4  # N grows in these steps while dt stays at the output interval (_auto_segments)
 PROFILE_SEGMENTS = {"default": 32, "high": 64}  # profiled section: integrated (plain) chain (docs/variants/profile.md)
 # kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
 # "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
@@ -178,22 +179,34 @@ def stable_limit(omega_max: float, damping: float) -> float:
 
 def segments_for(case: Case, segments: int | None = None) -> int:
     """N: `segments`, else the case's mujoco.segments, else the fidelity's, raised for a stiff tip
-    spring (calibration.stiff_spring_segments: the tip trace needs more matched modes)."""
+    spring (calibration.stiff_spring_segments: the tip trace needs more matched modes) and where
+    the output interval sets dt (more segments at no extra steps, up to the high fidelity's N)."""
     n = segments if segments is not None else (case.mujoco.segments or _auto_segments(case))
     if n < 2:
         raise CaseError(f"{case.source or case.name}: mujoco.segments: {n} is out of range (accepted: 2 to 2000)")
     return int(n)
 
 
-def _auto_segments(case: Case) -> int:
-    if case.profile is not None:
-        return PROFILE_SEGMENTS[case.mujoco.fidelity]
-    n = SEGMENTS[case.mujoco.fidelity]
+def _stiff_spring_segments(groups: Groups) -> int:
     try:
         from icsi_pipette.models import calibration as spectral
     except ImportError:
-        return n
-    return max(n, spectral.stiff_spring_segments(case.groups))
+        return 0
+    return spectral.stiff_spring_segments(groups)
+
+
+def _auto_segments(case: Case) -> int:
+    if case.profile is not None:
+        return PROFILE_SEGMENTS[case.mujoco.fidelity]
+    n = max(SEGMENTS[case.mujoco.fidelity], _stiff_spring_segments(case.groups))
+    # where the output interval, not stability, sets dt (long or heavy tips: slow modes), more
+    # segments cost no extra steps: take them, up to the high fidelity's N (fig7c, mercury,
+    # L = 2.4 mm: e_max 2.80 % at N 16, 1.63 % at 20, 1.14 % at 24; docs/MUJOCO.md section 6)
+    out = output_interval(case)
+    while (n + FREE_SEGMENTS_STEP <= SEGMENTS["high"] and case.mujoco.timestep_star is None
+           and timestep_for(case, n + FREE_SEGMENTS_STEP) >= out * (1 - 1e-12)):
+        n += FREE_SEGMENTS_STEP
+    return n
 
 
 def output_interval(case: Case) -> float:
@@ -269,8 +282,10 @@ def design(case: Case, *, segments: int | None = None) -> Design:
             break
         dt = out / math.ceil(out / (STABILITY_MARGIN * limit))
     if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments and case.profile is None:
+        why = (f"for the stiff tip spring phi = {g.phi:.4g}" if _stiff_spring_segments(g) >= n
+               else "at no extra steps: dt stays at the output interval")
         cal = dataclasses.replace(cal, source=f"{cal.source} (N raised from {SEGMENTS[case.mujoco.fidelity]} "
-                                              f"to {n} for the stiff tip spring phi = {g.phi:.4g})")
+                                              f"to {n} {why})")
     if dt >= limit:
         raise CaseError(f"{case.source or case.name}: mujoco.timestep_star: {dt:g} is above the stable limit "
                         f"{limit:.4g} of the N = {n} chain (omega_max = {omega_max:.4g}; accepted: < {limit:.4g}, "

@@ -234,6 +234,48 @@ def test_stiff_tip_spring_raises_segments_and_meets_goal():
     assert _replica_error_n(cs, ref, 16) > 0.05  # the defect this pins (measured 6.8 %)
 
 
+def _fig7_point(sweep_name: str, index: int) -> case.Case:
+    from icsi_pipette.sim import sweep
+
+    return sweep.load(sweep_name).points[index].case
+
+
+def _mujoco_error(c: case.Case, **kwargs) -> float:
+    from icsi_pipette.compare import analytic
+    from icsi_pipette.compare.metrics import compare
+    from icsi_pipette.sim import run
+
+    return compare(analytic.trace(c), run.trace(c, progress=False, **kwargs))["e_max"]
+
+
+def test_free_segments_where_the_output_interval_sets_dt():
+    # fig7c, mercury, L = 2.4 mm: the slow modes let N = 16 step at the output interval (dt* = 0.002),
+    # so N = 24 costs no extra steps; measured e_max 2.80 % at N = 16, 1.14 % at the automatic N = 24
+    from icsi_pipette.models import pipette
+
+    c = _fig7_point("fig7c", 59)
+    n = pipette.segments_for(c)
+    assert n == 24 and pipette.timestep_for(c, n) == pytest.approx(pipette.output_interval(c), rel=1e-12)
+    assert pipette.timestep_for(c, pipette.SEGMENTS["default"]) == pytest.approx(pipette.output_interval(c), rel=1e-12)
+    assert _mujoco_error(c) < 0.015
+    assert _mujoco_error(c, segments=16) > 0.02  # the defect this pins
+
+
+def test_drag_step_rule_at_heavy_damping():
+    # fig7b, fluorinert, c = 1 kg/(m s) (kappa = 1076): the explicit drag's error grows ~ (kappa dt)^2..3;
+    # the stability-only dt (1.82e-4, kappa dt 0.20) measured 4.1 %, the rule's kappa dt <= 0.07 0.70 %
+    import dataclasses as dc
+
+    from icsi_pipette.models import pipette
+
+    c = _fig7_point("fig7b", 39)
+    dt = pipette.design(c).timestep
+    assert c.groups.kappa * dt <= pipette.DRAG_STEP * (1 + 1e-12)
+    assert _mujoco_error(c) < 0.01
+    old = c.replace(mujoco=dc.replace(c.mujoco, timestep_star=1.0 / 5500))  # the old automatic dt
+    assert _mujoco_error(old) > 0.03  # the defect this pins
+
+
 def test_heavy_drag_participation_weights():
     # kappa x 40 (223): modes 1-3 overdamped, the tip quasi-statically driven; with the static gain held
     # the tip error is sum dP_n (G_n - 1) b, and |G_n - 1| at the drive is ~1 for modes 1-3 while the
