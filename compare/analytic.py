@@ -68,11 +68,6 @@ def _basis_parts(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> tuple[n
     return tuple(np.broadcast_to(c, np.broadcast_shapes(a.shape, x.shape)) for c in (c1, c2, c3, c4))
 
 
-def _basis(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
-    """The four basis functions stacked: (M, P, 4) (see _basis_parts)."""
-    return np.stack(_basis_parts(a, b, x, k), axis=-1)
-
-
 def _combine(parts: tuple[np.ndarray, ...], c: np.ndarray) -> np.ndarray:
     """sum_j parts_j c_j: (M, P) for basis parts (M, P) x 4 and coefficients c (M, 4)."""
     out = parts[0] * c[:, 0, None]
@@ -87,8 +82,11 @@ def _b_of_a(a: np.ndarray, alpha2: float) -> np.ndarray:
 
 def _end_values(a: np.ndarray, b: np.ndarray, orders0: Sequence[int] = (0, 1, 2, 3),
                 orders1: Sequence[int] = (0, 1, 2, 3)) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
-    """_basis at x = 0 (derivatives orders0) and x = 1 (orders1): two dicts k -> (M, 4), from one
-    cos, sin and exp per root (the root search evaluates these rows many times)."""
+    """_basis_parts stacked at x = 0 (derivatives orders0) and x = 1 (orders1): dicts k -> (M, 4).
+
+    The same formulas written for the two end points, from one cos, sin and exp per root: the
+    root search evaluates these rows ~40 times per eigen-solve, and through _basis_parts the Fig. 7
+    analytic column took 31.4 s instead of 20.6 s (tests/test_analytic.py checks the two agree)."""
     ca, sa, eb = np.cos(a), np.sin(a), np.exp(-b)
     g = np.maximum(b, 1.0)
     small = b < 1e-4

@@ -115,6 +115,21 @@ def _limit(c_profiled: cases.Case, c_uniform: cases.Case, *, analytic: bool) -> 
             "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}
 
 
+def _series(points: list[tuple[float, cases.Case]], *, quick: bool) -> dict[str, list]:
+    """One curve of a study: x and _point's values per (x, case)."""
+    s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
+    for x, c in points:
+        for k, v in _point(c, quick=quick).items():
+            s.setdefault(k, []).append(v)
+        s["x"].append(float(x))
+    return s
+
+
+def _overlay_summary(ov: dict[str, Any], **where) -> dict[str, Any]:
+    return {k: ov[k] for k in ("e_max", "segments", "timestep_star", "calibration", "wall_s")} | {
+        "case": "fig5_mercury", **where}
+
+
 def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     """A mercury column over x* in [0, L_f/L] from the shoulder, the rest empty, L_f/L from 0 to 1.
 
@@ -126,18 +141,11 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
     fractions = np.linspace(0.0, 1.0, 3 if quick else 21)
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
-        label = f"{fig} mercury column"
-        s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
-        for xf in fractions:
-            if xf == 0.0:
-                c = _case(f"{fig}_empty", quick=quick)
-            else:
-                base = _case(f"{fig}_mercury", quick=quick)
-                c = _case(f"{fig}_mercury", quick=quick, fill={"column_length": float(xf) * base.physical.length})
-            for k, v in _point(c, quick=quick).items():
-                s.setdefault(k, []).append(v)
-            s["x"].append(float(xf))
-        series[label] = s
+        tip = _case(f"{fig}_mercury", quick=quick).physical.length
+        series[f"{fig} mercury column"] = _series(
+            [(xf, _case(f"{fig}_empty", quick=quick) if xf == 0.0 else
+              _case(f"{fig}_mercury", quick=quick, fill={"column_length": float(xf) * tip})) for xf in fractions],
+            quick=quick)
     length = _case("fig5_mercury", quick=quick).physical.length
     limits = {
         "empty_at_0.01": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": 0.01 * length}),
@@ -152,8 +160,7 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
           f"fig5 mercury, $L_f/L$ = {OVERLAY_FRACTION:g}: tip trace")
     return {"variant": "partial-fill", "files": [str(path)], "quick": quick, "fractions": fractions.tolist(),
             "series": series, "limits": limits,
-            "mujoco_overlay": {k: ov[k] for k in ("e_max", "segments", "timestep_star", "calibration", "wall_s")}
-            | {"case": "fig5_mercury", "column_fraction": OVERLAY_FRACTION},
+            "mujoco_overlay": _overlay_summary(ov, column_fraction=OVERLAY_FRACTION),
             "wall_s": time.perf_counter() - t_wall}
 
 
@@ -167,15 +174,11 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
         for fill in ("empty", "mercury"):
-            s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
-            for r in ratios:
-                do = _case(f"{fig}_{fill}", quick=quick).physical.outer_diameter
-                c = _case(f"{fig}_{fill}", quick=quick, pipette={"tip_outer_diameter": float(r) * do,
-                                                                 "tip_inner_diameter": float(r) * WALL_RATIO * do})
-                for k, v in _point(c, quick=quick).items():
-                    s.setdefault(k, []).append(v)
-                s["x"].append(float(r))
-            series[f"{fig} {fill}"] = s
+            do = _case(f"{fig}_{fill}", quick=quick).physical.outer_diameter
+            series[f"{fig} {fill}"] = _series(
+                [(r, _case(f"{fig}_{fill}", quick=quick, pipette={"tip_outer_diameter": float(r) * do,
+                                                                   "tip_inner_diameter": float(r) * WALL_RATIO * do}))
+                 for r in ratios], quick=quick)
     do = _case("fig5_mercury", quick=quick).physical.outer_diameter
     ov_case = _case("fig5_mercury", quick=quick, pipette={"tip_outer_diameter": OVERLAY_TAPER * do,
                                                           "tip_inner_diameter": OVERLAY_TAPER * WALL_RATIO * do})
@@ -184,6 +187,5 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     _plot(path, r"tip diameter ratio $D_{o,tip} / D_o$", series, ov,
           f"fig5 mercury, $D_{{o,tip}}/D_o$ = {OVERLAY_TAPER:g}: tip trace")
     return {"variant": "taper", "files": [str(path)], "quick": quick, "ratios": ratios.tolist(), "series": series,
-            "mujoco_overlay": {k: ov[k] for k in ("e_max", "segments", "timestep_star", "calibration", "wall_s")}
-            | {"case": "fig5_mercury", "tip_ratio": OVERLAY_TAPER},
+            "mujoco_overlay": _overlay_summary(ov, tip_ratio=OVERLAY_TAPER),
             "wall_s": time.perf_counter() - t_wall}

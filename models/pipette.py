@@ -203,7 +203,7 @@ def _auto_segments(case: Case) -> int:
     # segments cost no extra steps: take them, up to the high fidelity's N (fig7c, mercury,
     # L = 2.4 mm: e_max 2.80 % at N 16, 1.63 % at 20, 1.14 % at 24; docs/MUJOCO.md section 6)
     out = output_interval(case)
-    while (n + FREE_SEGMENTS_STEP <= SEGMENTS["high"] and case.mujoco.timestep_star is None
+    while (case.mujoco.timestep_star is None and n + FREE_SEGMENTS_STEP <= SEGMENTS["high"]
            and timestep_for(case, n + FREE_SEGMENTS_STEP) >= out * (1 - 1e-12)):
         n += FREE_SEGMENTS_STEP
     return n
@@ -220,11 +220,17 @@ def timestep_for(case: Case, segments: int) -> float:
     g = case.groups
     if case.mujoco.timestep_star is not None:
         return float(case.mujoco.timestep_star)
-    limit = stable_limit(highest_frequency(plain_calibration(g, segments, case.profile), g), g.kappa)
-    out = output_interval(case)
+    return _automatic_timestep(case, stable_limit(highest_frequency(plain_calibration(g, segments, case.profile), g),
+                                                  g.kappa))
+
+
+def _automatic_timestep(case: Case, limit: float) -> float:
+    """STABILITY_MARGIN x the stable `limit`, at most DRAG_STEP / kappa, shortened to divide the
+    output interval."""
     target = STABILITY_MARGIN * limit
-    if g.kappa * target > DRAG_STEP:
-        target = DRAG_STEP / g.kappa
+    if case.groups.kappa * target > DRAG_STEP:
+        target = DRAG_STEP / case.groups.kappa
+    out = output_interval(case)
     return out / math.ceil(out / target)
 
 
@@ -271,7 +277,6 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     g = case.groups
     n = segments_for(case, segments)
     dt = timestep_for(case, n)
-    out = output_interval(case)
     for _ in range(4):
         # the 3-argument call for uniform cases: the signature benches and tests substitute
         cal = calibration(g, n, dt) if case.profile is None else calibration(g, n, dt, case.profile)
@@ -280,7 +285,7 @@ def design(case: Case, *, segments: int | None = None) -> Design:
         limit = stable_limit(omega_max, c_model)
         if case.mujoco.timestep_star is not None or dt <= STABILITY_MARGIN * limit * (1 + 1e-9):
             break
-        dt = out / math.ceil(out / (STABILITY_MARGIN * limit))
+        dt = _automatic_timestep(case, limit)
     if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments and case.profile is None:
         why = (f"for the stiff tip spring phi = {g.phi:.4g}" if _stiff_spring_segments(g) >= n
                else "at no extra steps: dt stays at the output interval")

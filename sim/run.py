@@ -48,8 +48,52 @@ class Run:
     w_z_star: np.ndarray | None = None  # 3D cases: (S, K) out-of-plane deflection / a0 (w_star is y)
 
 
+STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS  # the state the runners save, restore and record
+
+
 def _state_size(model: mujoco.MjModel) -> int:
-    return mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    return mujoco.mj_stateSize(model, STATE)
+
+
+def _get_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    state = np.empty(_state_size(model))
+    mujoco.mj_getState(model, data, state, STATE)
+    return state
+
+
+@dataclasses.dataclass(frozen=True)
+class _Clock:
+    """A run's time base: dt, the model amplitude (units of the base), the drive's holder mass and
+    servo frequency, the output grid t_out (S,), the step count and the output stride in steps
+    (0: the output interval is no multiple of dt, the samples are interpolated)."""
+
+    dt: float
+    amp: float
+    holder_mass: float
+    servo_omega: float
+    t_out: np.ndarray
+    steps: int
+    stride: int
+
+    def meta(self, model: mujoco.MjModel, *, calibration: str, tracking_error: float, linear: bool,
+             t0: float, **extra) -> dict:
+        """The Trace.meta entries every runner reports (extra: the runner's own, last)."""
+        return {"segments": segment_count(model), "timestep_star": self.dt, "calibration": calibration,
+                "steps": self.steps, "tracking_error": tracking_error,
+                "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
+                "kinematics": "linear" if linear else "geometric", "model_amplitude": self.amp,
+                "holder_mass": self.holder_mass, "servo_omega": self.servo_omega, **extra,
+                "wall_s": time.perf_counter() - t0}
+
+
+def _clock(case: Case, model: mujoco.MjModel, linear: bool) -> _Clock:
+    dt = float(model.opt.timestep)
+    mass_b, omega_s = drive.drive_parameters(model)
+    t_out = case.time_grid()
+    ratio = pipette.output_interval(case) / dt
+    stride = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-6 else 0
+    return _Clock(dt=dt, amp=units.units(case, linear=linear).amplitude, holder_mass=mass_b, servo_omega=omega_s,
+                  t_out=t_out, steps=int(math.ceil(t_out[-1] / dt - 1e-9)), stride=stride)
 
 
 def segment_count(model: mujoco.MjModel) -> int:
@@ -161,19 +205,12 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
         cal_name = des.calibration.source
         model = pipette.build_model(case, design=des)
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # we read the state, not sensors
-    dt = float(model.opt.timestep)
-    amp = units.units(case, linear=linear).amplitude
-    mass_b, omega_s = drive.drive_parameters(model)
-    t_out = case.time_grid()
-    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
-    ratio = pipette.output_interval(case) / dt
-    stride = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-6 else 0  # 0: interpolate
+    clk = _clock(case, model, linear)
+    dt, amp, omega_s, t_out, steps, stride = clk.dt, clk.amp, clk.servo_omega, clk.t_out, clk.steps, clk.stride
 
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(_state_size(model))
-    mujoco.mj_getState(model, data, state, spec_state)
+    state = _get_state(model, data)
     i_drive = model.actuator("drive").id
     base_i, _, _ = _layout(model)
     drag = ChainDrag(case, model, linear=linear) if case.drag is not None else None
@@ -224,10 +261,7 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, mo
             raise SimulationError(f"{case.name}: the pinned reaction needs a timestep dividing the output interval "
                                   f"{pipette.output_interval(case):g} (mujoco.timestep_star = {dt:g})")
         force = pin_reaction(model, kept_states[idx], idx * stride, case=case, amplitude=amp)
-    meta = {"segments": len(_layout(model)[1]), "timestep_star": dt, "calibration": cal_name, "steps": steps,
-            "tracking_error": track, "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
-            "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
-            "holder_mass": mass_b, "servo_omega": omega_s, "wall_s": time.perf_counter() - t0}
+    meta = clk.meta(model, calibration=cal_name, tracking_error=track, linear=linear, t0=t0)
     return Run(t_star=t_out, stations=stations, w_star=w_model / amp,
                base_star=base_model / amp, meta=meta), force
 
@@ -280,14 +314,13 @@ def _advance_with_drag(model: mujoco.MjModel, data: mujoco.MjData, state: np.nda
                        drag: ChainDrag) -> np.ndarray:
     """mj_step from `state` through ctrl (k, nu) with the drag applied before each step: the states
     after each step (k, nstate), as rollout returns them (rollout cannot call Python)."""
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    mujoco.mj_setState(model, data, state, spec_state)
+    mujoco.mj_setState(model, data, state, STATE)
     states = np.empty((len(ctrl), _state_size(model)))
     for j, u in enumerate(ctrl):
         data.ctrl[:] = u
         drag.apply(data)
         mujoco.mj_step(model, data)
-        mujoco.mj_getState(model, data, states[j], spec_state)
+        mujoco.mj_getState(model, data, states[j], STATE)
     return states
 
 
@@ -303,9 +336,8 @@ def pin_reaction(model: mujoco.MjModel, states: np.ndarray, step_index: np.ndarr
     i_drive = model.actuator("drive").id
     _, omega_s = drive.drive_parameters(model)
     out = np.empty(len(states))
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
     for j, (state, n) in enumerate(zip(states, step_index)):
-        mujoco.mj_setState(model, data, state, spec_state)
+        mujoco.mj_setState(model, data, state, STATE)
         data.ctrl[i_drive] = drive.controls(case.base, timestep=model.opt.timestep, steps=1, amplitude=amplitude,
                                             servo_omega=omega_s, start=int(n))[0]
         mujoco.mj_forward(model, data)
@@ -337,9 +369,8 @@ def positions(states: np.ndarray, model: mujoco.MjModel, stations: np.ndarray) -
     offset = np.asarray(stations) - s_nodes[seg]
     data = mujoco.MjData(model)
     out = np.empty((len(states), len(stations), 3))
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
     for j, st in enumerate(states):
-        mujoco.mj_setState(model, data, st, spec_state)
+        mujoco.mj_setState(model, data, st, STATE)
         mujoco.mj_kinematics(model, data)
         out[j] = data.xpos[bodies] + offset[:, None] * data.xmat[bodies].reshape(-1, 3, 3)[:, :, 0]
     return out
@@ -388,16 +419,11 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
         des = pipette.design_3d(case, segments=segments)
         cal_name = " | ".join(f"plane {j}: {d.calibration.source}" for j, d in enumerate(des, start=1))
         model = pipette.build_model(case, design=des)
-    dt = float(model.opt.timestep)
-    amp = units.units(case, linear=linear).amplitude
-    mass_b, omega_s = drive.drive_parameters(model)
-    t_out = case.time_grid()
-    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
-    ratio = pipette.output_interval(case) / dt
-    if abs(ratio - round(ratio)) > 1e-6:
+    clk = _clock(case, model, linear)
+    dt, amp, omega_s, t_out, steps, stride = clk.dt, clk.amp, clk.servo_omega, clk.t_out, clk.steps, clk.stride
+    if not stride:
         raise SimulationError(f"{case.name}: a 3D run needs a timestep dividing the output interval "
                               f"{pipette.output_interval(case):g} (mujoco.timestep_star = {dt:g})")
-    stride = int(round(ratio))
     tl = case.tilt
     base_z = dataclasses.replace(case.base, phase=tl.phase)
     drives = ((model.actuator("drive").id, case.base, amp, model.joint("base_slide").qposadr[0]),
@@ -406,9 +432,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
     if tl.lateral_load:
         data.qpos[:] = static_start(model, amp)
     mujoco.mj_forward(model, data)
-    spec_state = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(_state_size(model))
-    mujoco.mj_getState(model, data, state, spec_state)
+    state = _get_state(model, data)
     kept = [state.copy()]
     track = [0.0, 0.0]
     bar = _progress_bar(case, steps, progress)
@@ -437,11 +461,8 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
         raise SimulationError(f"{case.name}: the holder missed the base history by {max(track):.3g} a0 "
                               f"(limit {TRACKING_LIMIT:g} a0) at dt = {dt:g}")
     pos = positions(kept, model, stations)
-    meta = {"segments": segment_count(model),
-            "timestep_star": dt, "calibration": cal_name, "steps": steps, "tracking_error": track[0],
-            "tracking_error_z": track[1], "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
-            "kinematics": "linear" if linear else "geometric", "model_amplitude": amp, "holder_mass": mass_b,
-            "servo_omega": omega_s, "chain": "3D (two principal hinges per segment)", "wall_s": time.perf_counter() - t0}
+    meta = clk.meta(model, calibration=cal_name, tracking_error=track[0], linear=linear, t0=t0,
+                    tracking_error_z=track[1], chain="3D (two principal hinges per segment)")
     return Run(t_star=t_out, stations=stations, w_star=pos[:, :, 1] / amp,
                base_star=kept[:, 1 + drives[0][3]] / amp, meta=meta, w_z_star=pos[:, :, 2] / amp)
 

@@ -289,3 +289,18 @@ def test_gram_near_zero_b():
     xq, wq = an._gauss(float(a.max()))
     parts = np.array(an._basis_parts(a, b, xq, 0))
     np.testing.assert_allclose(an._gram(a, b), np.einsum("imp,jmp,p->mij", parts, parts, wq), rtol=0, atol=1e-14)
+
+
+def test_end_values_are_the_basis_at_the_ends():
+    """The root search's end-point rows (written out for speed) equal _basis_parts at x = 0 and 1,
+    for small and large wavenumbers, b from 0 (series branch) to ~a."""
+    a = np.array([1.9, 2.0, 3.0, 7.5, 60.0, 1200.0])
+    b = np.array([1.9, 0.0, 5e-5, 7.0, 59.0, 1199.0])
+    d0, d1 = an._end_values(a, b)
+    # _basis_parts forms cos(a x + k pi / 2): rounding the phase costs ~eps a (1.0e-13 at a = 1200)
+    tol = 4 * np.finfo(float).eps * np.maximum(a, 1.0)[:, None]
+    for k in range(4):
+        ref = np.stack(an._basis_parts(a, b, np.array([0.0, 1.0]), k), axis=-1)
+        scale = np.abs(ref).max(axis=(1, 2))[:, None]
+        assert np.all(np.abs(d0[k] - ref[:, 0, :]) / scale <= tol)
+        assert np.all(np.abs(d1[k] - ref[:, 1, :]) / scale <= tol)
