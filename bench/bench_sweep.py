@@ -18,6 +18,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
+import resource  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
@@ -28,6 +29,23 @@ GOAL_S, GOAL_POINTS = 60.0, 180
 
 def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _steal() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs from /proc/stat ((0, 0) where there is none): the share of
+    time the hypervisor ran other guests on our cores, which inflates every wall time."""
+    try:
+        with open("/proc/stat") as fh:
+            f = [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (f[7] if len(f) > 7 else 0), sum(f[:8])
+
+
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process and its reaped children (the pool's workers)."""
+    return sum(getattr(resource.getrusage(who), k) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+               for k in ("ru_utime", "ru_stime"))
 
 
 def _subset(s: sweep.Sweep, every: int, methods: tuple[str, ...] | None) -> sweep.Sweep:
@@ -49,6 +67,7 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
     out = []
     for w in workers:
         load0 = os.getloadavg()[0]
+        steal0, cpu0 = _steal(), _cpu_s()
         t0 = time.perf_counter()
         rows, failed = [], 0
         with tempfile.TemporaryDirectory() as tmp:
@@ -57,11 +76,13 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
                 rows += res.rows
                 failed += res.failed
         wall = time.perf_counter() - t0
+        steal1, cpu = _steal(), _cpu_s() - cpu0
+        steal = (steal1[0] - steal0[0]) / max(steal1[1] - steal0[1], 1)
         per = {m: sum(float(r.get(f"wall_s_{m}") or 0) for r in rows) / max(len(rows), 1) for m in used}
         out.append({"executor": "serial" if w == 1 else f"processes({w})", "workers": w, "sweeps": ",".join(sweeps),
                     "every": every, "points": n, "failed": failed, "wall_s": wall, "points_per_s": n / wall,
                     "per_point_s": per, "projected_180_s": wall * GOAL_POINTS / n, "load_start": load0,
-                    "load_end": os.getloadavg()[0]})
+                    "load_end": os.getloadavg()[0], "cpu_s": cpu, "steal": steal})
     return out
 
 
@@ -78,15 +99,17 @@ def main() -> None:
     used = sorted({m for s in subs for m in s.methods})
     print(f"sweeps: {', '.join(args.sweeps)} ({n} points, every {args.every}); methods: {', '.join(used)}; "
           f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}\n")
-    print(_row(["executor", "points", "failed", "wall [s]", "points/s",
+    print(_row(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "points/s",
                 *[f"mean {m} [s/pt]" for m in used], f"projected {GOAL_POINTS} pts [s]", f"goal < {GOAL_S:g} s"]))
-    print(_row(["---"] * (7 + len(used))))
+    print(_row(["---"] * (9 + len(used))))
     for w in args.workers:
         r = run(sweeps=tuple(args.sweeps), workers=(w,), every=args.every, methods=methods)[0]
-        print(_row([r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['points_per_s']:.2f}",
+        print(_row([r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}",
+                    f"{r['steal']:.0%}", f"{r['points_per_s']:.2f}",
                     *[f"{r['per_point_s'][m]:.2f}" for m in used], f"{r['projected_180_s']:.0f}",
                     "yes" if r["projected_180_s"] < GOAL_S else "no"]), flush=True)
-    print(f"\nload average at end: {os.getloadavg()[0]:.2f} (other jobs on the machine inflate the wall times)")
+    print(f"\nload average at end: {os.getloadavg()[0]:.2f}. CPU: user + system seconds of all processes; "
+          "steal: the share of the cores' time the hypervisor gave other guests (it inflates the walls)")
 
 if __name__ == "__main__":
     main()

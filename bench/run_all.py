@@ -36,6 +36,7 @@ import numpy as np  # noqa: E402
 import bench_mujoco  # noqa: E402
 import bench_peers  # noqa: E402
 import bench_solvers  # noqa: E402
+import bench_drag  # noqa: E402
 import bench_sweep  # noqa: E402
 from icsi_pipette.compare import analytic  # noqa: E402
 from icsi_pipette.models import case  # noqa: E402
@@ -319,10 +320,11 @@ def _nth(k: int) -> str:
 def section_sweep(quick: bool, log) -> tuple[str, list[dict]]:
     rows = bench_sweep.run(quick, every=20 if quick else 3)
     methods = sorted({m for r in rows for m in r["per_point_s"]})
-    t = _table(["executor", "points", "failed", "wall [s]", "points/s", *[f"{m} [s/pt]" for m in methods],
-                "load at start"],
-               [[r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['points_per_s']:.2f}",
-                 *[f"{r['per_point_s'][m]:.3f}" for m in methods], f"{r['load_start']:.2f}"] for r in rows])
+    t = _table(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "points/s",
+                *[f"{m} [s/pt]" for m in methods], "load at start"],
+               [[r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}", f"{r['steal']:.0%}",
+                 f"{r['points_per_s']:.2f}", *[f"{r['per_point_s'][m]:.3f}" for m in methods],
+                 f"{r['load_start']:.2f}"] for r in rows])
     text = (f"Fig. 7 sweeps (fig7a, fig7b, fig7c), every {_nth(rows[0]['every'])} point, analytic + MuJoCo at default "
             f"fidelity, fresh output folders, one BLAS thread per process (bench/bench_sweep.py):\n\n{t}")
     if len(rows) == 2:
@@ -446,6 +448,14 @@ def main(argv: list[str] | None = None) -> int:
     sections.append(f"{h}\n\n{text}")
     h = head(7, "Headline ratios")
     text, _ = section_headline(solver_rows, mj_rows, front, peer_rows)
+    log(text)
+    sections.append(f"{h}\n\n{text}")
+
+    h = head(8, "Compiled drag vs MuJoCo's inertia-box drag")
+    rows = bench_drag.run(steps=5000 if a.quick else 20000, repeat=1 if a.quick else 3,
+                          points=(0, 19) if a.quick else (0, 15, 17, 19))
+    text = ("us per mj_step of the same design with the inertia-box drag, the plugin (models/drag_plugin.c) "
+            f"and no drag, min of interleaved runs (bench/bench_drag.py):\n\n{bench_drag.table(rows)}")
     log(text)
     sections.append(f"{h}\n\n{text}")
 

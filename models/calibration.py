@@ -39,7 +39,6 @@ import math
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import brentq
 
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.case import Groups, Profile
@@ -116,21 +115,65 @@ def _bc_matrix(mu, g: Groups) -> tuple[np.ndarray, np.ndarray]:
     a = np.sqrt(np.maximum(-zeta + disc, 0.0) / (2.0 * lam))
     b = np.sqrt((zeta + disc) / (2.0 * lam))
 
-    def row(x: float, d: int) -> np.ndarray:
-        e1, e2 = np.exp(-a * x), np.exp(a * (x - 1.0))
-        c, s = np.cos(b * x), np.sin(b * x)
-        trig_c = (c, -b * s, -b * b * c, b**3 * s)[d]
-        trig_s = (s, b * c, -b * b * s, -b**3 * c)[d]
-        return np.stack([(-a) ** d * e1, a**d * e2, trig_c, trig_s], axis=-1)
-
-    tip = {"free": row(1.0, 3), "spring": row(1.0, 3) - g.phi * row(1.0, 0), "pinned": row(1.0, 0)}[g.tip]
-    return np.stack([row(0.0, 0), row(0.0, 1), row(1.0, 2), tip], axis=-2), row(1.0, 0)
+    # the basis and its derivatives at x = 0 and 1 need one exp, one cos and one sin; the rows are
+    # written in place (np.stack's overhead dominated the root refinement's small batches)
+    e, c, s = np.exp(-a), np.cos(b), np.sin(b)
+    a2, b2 = a * a, b * b
+    rows = np.empty(a.shape + (4, 4))
+    rows[..., 0, :] = 1.0, 0.0, 1.0, 0.0  # X(0), then X(0)[1] = e below
+    rows[..., 0, 1] = e
+    rows[..., 1, 0], rows[..., 1, 1], rows[..., 1, 2], rows[..., 1, 3] = -a, a * e, 0.0, b  # X'(0)
+    rows[..., 2, 0], rows[..., 2, 1], rows[..., 2, 2], rows[..., 2, 3] = a2 * e, a2, -b2 * c, -b2 * s  # X''(1)
+    x1 = np.empty(a.shape + (4,))
+    x1[..., 0], x1[..., 1], x1[..., 2], x1[..., 3] = e, 1.0, c, s  # X(1)
+    if g.tip == "pinned":
+        rows[..., 3, :] = x1
+    else:  # X'''(1), minus phi X(1) for the spring
+        a3, b3 = a2 * a, b2 * b
+        rows[..., 3, 0], rows[..., 3, 1], rows[..., 3, 2], rows[..., 3, 3] = -a3 * e, a3, b3 * s, -b3 * c
+        if g.tip == "spring":
+            rows[..., 3, :] -= g.phi * x1
+    return rows, x1
 
 
 def beam_transfer(mu: float, g: Groups) -> float:
     """Tip / base H(mu) of the beam (mu = s^2 + kappa s, real, mu < 0 between resonances)."""
+    return float(_transfer(np.array([mu], float), g)[0])
+
+
+def _transfer(mu: np.ndarray, g: Groups) -> np.ndarray:
+    """beam_transfer at each of mu (K,): (K,)."""
     a, r1 = _bc_matrix(mu, g)
-    return float(r1 @ np.linalg.solve(a, np.array([1.0, 0.0, 0.0, 0.0])))
+    rhs = np.zeros(a.shape[:-1] + (1,))
+    rhs[..., 0, 0] = 1.0
+    return np.einsum("ki,ki->k", r1, np.linalg.solve(a, rhs)[..., 0])
+
+
+def _bracketed_roots(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The sign change of the batched f (K,) -> (K,) in each bracket [lo, hi] (K,): Illinois false
+    position (superlinear; one batched call per iteration, ~10), to a step below 4 eps |x|."""
+    a, b = lo.astype(float).copy(), hi.astype(float).copy()
+    fa, fb = f(a), f(b)
+    side = np.zeros(len(a))
+    x = 0.5 * (a + b)
+    live = np.ones(len(a), bool)
+    for _ in range(100):
+        xn = (a * fb - b * fa) / (fb - fa)
+        xn = np.where(np.isfinite(xn) & (xn > a) & (xn < b), xn, 0.5 * (a + b))
+        live &= np.abs(xn - x) > 4 * np.finfo(float).eps * np.abs(xn)
+        x = np.where(live, xn, x)
+        if not live.any():
+            break
+        fx = f(x)
+        live &= fx != 0
+        keep_a = live & (np.sign(fx) == np.sign(fb))  # the root is in [a, x]: x replaces b
+        keep_b = live & ~keep_a
+        b, fb = np.where(keep_a, x, b), np.where(keep_a, fx, fb)
+        a, fa = np.where(keep_b, x, a), np.where(keep_b, fx, fa)
+        fa = np.where(keep_a & (side == 1), 0.5 * fa, fa)  # Illinois: halve the end that stayed twice
+        fb = np.where(keep_b & (side == -1), 0.5 * fb, fb)
+        side = np.where(keep_a, 1, np.where(keep_b, -1, side))
+    return x
 
 
 def beam_static_gain(g: Groups) -> float:
@@ -159,12 +202,12 @@ def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
     shifts s) and tip participations P_n (for pinned: zeros). Returns two (count,) arrays.
 
     Raises PipetteError when zeta is beyond the flutter/buckling load (fewer real roots)."""
-    def det(om: float) -> float:
-        return float(np.linalg.det(_bc_matrix(-om * om, g)[0]))
+    def det(om: np.ndarray) -> np.ndarray:
+        return np.linalg.det(_bc_matrix(-om * om, g)[0])
 
     k = np.arange(0.05, (count + 2.5) * math.pi, 0.02)  # wavenumbers; roots ~ pi apart
     oms = math.sqrt(g.lam) * k**2
-    d = np.linalg.det(_bc_matrix(-oms * oms, g)[0])  # the whole scan in one batched call
+    d = det(oms)  # the whole scan in one batched call
     idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
     # the n-th root lies below (n + 1/4) pi for every tip (free (n - 1/2) pi ... pinned (n + 1/4) pi);
     # past flutter modes 1 and 2 leave the real axis and the count below (count + 0.35) pi falls short
@@ -172,13 +215,12 @@ def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
     if len(idx) < count:
         raise PipetteError(f"zeta = {g.zeta:g}: the beam has fewer than {count} real modes (beyond the "
                            f"flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
-    om = np.array([brentq(det, oms[i], oms[i + 1], xtol=1e-15, rtol=1e-15) for i in idx[:count]])
+    om = _bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1])
     p = np.zeros(count)
-    if g.tip != "pinned":
-        for n, o in enumerate(om):  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
-            mu0, dm = -o * o, 1e-5 * o * o
-            d_inv = (1 / beam_transfer(mu0 + dm, g) - 1 / beam_transfer(mu0 - dm, g)) / (2 * dm)
-            p[n] = 1.0 / d_inv / (o * o)
+    if g.tip != "pinned":  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
+        mu0, dm = -om * om, 1e-5 * om * om
+        d_inv = (1 / _transfer(mu0 + dm, g) - 1 / _transfer(mu0 - dm, g)) / (2 * dm)
+        p = 1.0 / d_inv / (om * om)
     om.setflags(write=False)
     p.setflags(write=False)
     return om, p

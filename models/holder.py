@@ -218,5 +218,5 @@ def apply(case: Case, spec: mujoco.MjSpec, *, amplitude: float, kinematic_scale:
 def build_spec(case: Case, *, design: pipette.Design | None = None, amplitude: float,
                kinematic_scale: float = 1.0) -> tuple[mujoco.MjSpec, HolderDesign]:
     """pipette.build_spec(case) with the holder dynamics applied (see `apply`)."""
-    spec = pipette.build_spec(case, design=design)
+    spec = pipette.build_spec(case, design=design, native=False)  # apply() reads the holder's box drag
     return apply(case, spec, amplitude=amplitude, kinematic_scale=kinematic_scale)

@@ -41,7 +41,8 @@ import math
 import mujoco
 import numpy as np
 
-from icsi_pipette.errors import CaseError
+from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.models import drag_plugin
 from icsi_pipette.models import units as units_mod
 from icsi_pipette.models.case import Case, Groups, Profile, planar_only
 
@@ -157,10 +158,16 @@ def chain_matrices(cal: ChainCalibration, groups: Groups, *, damping: float = 0.
         k_phi[:, -1] += groups.zeta * h
     mass = t.T @ m_phi @ t
     stiff = np.diag(cal.stiffness) + t.T @ k_phi @ t
-    if np.array_equal(m, h) and np.array_equal(inertia, h**3 / 12):
+    if _mass_proportional(cal):
         return mass, stiff, damping * mass
     drag = t.T @ (a.T @ (h[:, None] * a) + np.diag(h**3 / 12)) @ t
     return mass, stiff, damping * drag
+
+
+def _mass_proportional(cal: ChainCalibration) -> bool:
+    """Uniform rods (mass h, inertia h^3/12, to rounding): the drag c h, c h^3/12 is c x the mass."""
+    h = cal.length
+    return bool(np.allclose(cal.mass, h, rtol=1e-12, atol=0) and np.allclose(cal.inertia, h**3 / 12, rtol=1e-12, atol=0))
 
 
 def highest_frequency(cal: ChainCalibration, groups: Groups) -> float:
@@ -359,12 +366,32 @@ def _segment(parent, i: int, cal: ChainCalibration, radius: float):
     return b
 
 
+def native_drag(cal: ChainCalibration, drag: float, choice: bool | None = None) -> bool:
+    """Whether the planar chain gets the compiled drag (models/drag_plugin.py): only where the drag
+    is proportional to the mass (uniform rods: mass h, inertia h^3/12; not a profiled section) and
+    c > 0. choice None: if the plugin builds here; False: never (portable MJCF); True: required."""
+    if choice is False or drag == 0.0:
+        return False
+    proportional = _mass_proportional(cal)
+    if choice is None:
+        return proportional and drag_plugin.available()
+    if not proportional:
+        raise CaseError("native_drag: the chain's drag is not proportional to its mass (a profiled section); "
+                        "accepted: None or False")
+    if not drag_plugin.available():
+        raise PipetteError(f"native_drag: the compiled drag is unavailable: {drag_plugin.status()}")
+    return True
+
+
 def build_spec(case: Case, *, segments: int | None = None,
-               design: Design | tuple[Design, Design] | None = None) -> mujoco.MjSpec:
+               design: Design | tuple[Design, Design] | None = None,
+               native: bool | None = None) -> mujoco.MjSpec:
     """The pipette model of `case` (a pure function of the case): names as in the module docstring.
 
     design: a `design(case, segments=...)` already computed (skips recomputing the calibration);
     for a 3D case (case.tilt) the pair `design_3d(case)` and the 3D chain (`_build_spec_3d`).
+    native: the drag as the compiled plugin `fluid_drag` instead of the inertia-box model (same
+    force; `native_drag`): None where it is available, False for a model loadable anywhere.
     """
     if case.tilt is not None:
         if isinstance(design, Design):
@@ -376,8 +403,11 @@ def build_spec(case: Case, *, segments: int | None = None,
     u = units_mod.units(case)
     k = units_mod.constants(g)
 
-    spec = _new_spec(case, f"pipette_{case.name}", timestep=dt, drag=c_model)
+    plugin = native_drag(cal, c_model, native)
+    spec = _new_spec(case, f"pipette_{case.name}", timestep=dt, drag=0.0 if plugin else c_model)
     opt = spec.option
+    if plugin:
+        drag_plugin.add(spec, kappa=c_model, exclude=("holder", "membrane_anchor") if g.tip == "pinned" else ("holder",))
 
     holder = _holder(spec, u, out_of_plane=False)
     parent = holder
@@ -390,7 +420,8 @@ def build_spec(case: Case, *, segments: int | None = None,
     parent.add_site(name="tip", pos=[float(cal.length[-1]), 0, 0], size=[1.5 * u.outer_radius, 0, 0])
 
     # drive: force = M_b ctrl - M_b w_s^2 q - (2 M_b w_s - c_holder) qdot; c_holder cancels the
-    # holder's own (tiny) fluid drag, so the feedforward M_b b'' is exact (sim/drive.py).
+    # holder's own (tiny) inertia-box drag, so the feedforward M_b b'' is exact (sim/drive.py); the
+    # compiled drag leaves the holder out (viscosity 0 here: c_holder = 0).
     c_holder = 3 * math.pi * opt.viscosity * math.sqrt(6 * HOLDER_INERTIA / HOLDER_MASS)
     drive = spec.add_actuator(name="drive", target="base_slide", trntype=mujoco.mjtTrn.mjTRN_JOINT)
     drive.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -523,15 +554,16 @@ def _build_spec_3d(case: Case, designs: tuple[Design, Design]) -> mujoco.MjSpec:
 
 
 def build_model(case: Case, *, segments: int | None = None,
-                design: Design | tuple[Design, Design] | None = None) -> mujoco.MjModel:
-    return build_spec(case, segments=segments, design=design).compile()
+                design: Design | tuple[Design, Design] | None = None, native: bool | None = None) -> mujoco.MjModel:
+    return build_spec(case, segments=segments, design=design, native=native).compile()
 
 
 def export_mjcf(case: Case, path, *, segments: int | None = None) -> str:
-    """Write the self-contained MJCF of `case` (no assets); returns the XML text."""
+    """Write the self-contained MJCF of `case` (no assets, no plugin: the inertia-box drag, which
+    any MuJoCo loads); returns the XML text."""
     from icsi_pipette.trace import atomic_write
 
-    xml = build_spec(case, segments=segments).to_xml()
+    xml = build_spec(case, segments=segments, native=False).to_xml()
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as fh:

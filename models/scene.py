@@ -187,7 +187,7 @@ def build_scene_spec(case: Case, *, pipette: mujoco.MjSpec | None = None, width:
     if pipette is None:
         from icsi_pipette.models import pipette as pipette_model
 
-        pipette = pipette_model.build_spec(case)
+        pipette = pipette_model.build_spec(case, native=False)  # attached: no plugin to activate
     root, axis, lateral, length = _frame_of(pipette)
     if abs(length - 1.0) > 0.02:
         raise SceneError(f"pipette model: tip length {length:g} model units; the scene expects the L unit system (1)")

@@ -22,5 +22,8 @@ if [[ ! -x .venv/bin/python ]]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
-.venv/bin/python -c "import icsi_pipette.models.case, mujoco" 
+.venv/bin/python -c "import icsi_pipette.models.case, mujoco"
+# the compiled drag (models/drag_plugin.c), built once into ~/.cache/icsi-pipette; without cc the
+# models keep MuJoCo's inertia-box drag (same numbers, slower)
+.venv/bin/python -c "from icsi_pipette.models import drag_plugin; print('setup: drag:', drag_plugin.status())"
 echo "setup: ok ($(.venv/bin/python -c 'import mujoco; print("mujoco", mujoco.__version__)'))"

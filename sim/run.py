@@ -82,7 +82,8 @@ class _Clock:
                 "steps": self.steps, "tracking_error": tracking_error,
                 "integrator": mujoco.mjtIntegrator(model.opt.integrator).name,
                 "kinematics": "linear" if linear else "geometric", "model_amplitude": self.amp,
-                "holder_mass": self.holder_mass, "servo_omega": self.servo_omega, **extra,
+                "holder_mass": self.holder_mass, "servo_omega": self.servo_omega,
+                "drag": "native" if model.nplugin else ("inertia-box" if model.opt.viscosity else "none"), **extra,
                 "wall_s": time.perf_counter() - t0}
 
 

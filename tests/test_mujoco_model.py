@@ -68,7 +68,7 @@ def plain(monkeypatch):
 def test_drag_is_c_times_the_chain_mass_matrix(name, plain):
     # Distributed drag c on absolute velocity = c x (the chain's own mass matrix) for rigid
     # uniform segments, at any configuration; the holder's tiny drag is cancelled by the drive bias.
-    model = pipette.build_model(case.load(name), segments=8)
+    model = pipette.build_model(case.load(name), segments=8, native=False)  # the inertia-box drag
     data = _bent(model)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
@@ -120,7 +120,7 @@ def test_group_only_case_keeps_groups_with_nominal_geometry(plain):
     c = case.load("fig5_mercury_scaled")
     u = units.units(c)
     assert u.nominal and u.amplitude == pytest.approx(12e-6 / 1.1e-3)
-    model = pipette.build_model(c, segments=6)
+    model = pipette.build_model(c, segments=6, native=False)
     # tip mass 1, EI = lam (segment hinges EI/h, clamp 2 EI/h), drag c = kappa (to the Euler correction)
     assert model.body_mass[1:].sum() - pipette.HOLDER_MASS == pytest.approx(1.0)
     assert model.joint("hinge_3").stiffness[0] == pytest.approx(c.groups.lam * 6)
