@@ -42,7 +42,7 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
         entry = {**metrics.compare(ref, tr), "wall_s": time.perf_counter() - t0}
         if name == "mujoco":
             entry |= {k: tr.meta.get(k) for k in ("segments", "timestep_star", "steps", "tracking_error",
-                                                    "calibration", "kinematics")}
+                                                    "calibration", "kinematics", "drag")}
         report[name] = entry
         traces.append(tr)
     if out is not None:
