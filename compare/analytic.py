@@ -30,6 +30,7 @@ from scipy import signal
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
 from icsi_pipette.models.case import BaseMotion, Case, Groups, planar_only
+from icsi_pipette.roots import bracketed_roots
 from icsi_pipette.trace import Mode, Trace
 
 BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
@@ -111,7 +112,6 @@ def _end_values(a: np.ndarray, b: np.ndarray, orders0: Sequence[int] = (0, 1, 2,
     return ends[0], ends[1]
 
 
-
 def _bc_matrix(a: np.ndarray, alpha2: float, phi: float, tip: str, *, adjoint: bool = False) -> np.ndarray:
     """Boundary-condition matrices (G, 4, 4) at spatial wavenumbers a (G,), rows scaled to O(1).
 
@@ -144,39 +144,6 @@ def _expected_index(a: float, tip: str) -> int:
     return int(round(a / math.pi + (0.5 if tip != "pinned" else -0.25)))
 
 
-def _bisect(lo: np.ndarray, hi: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
-    """Vectorised Illinois iteration (regula falsi that halves the stale end's value) on brackets
-    [lo, hi] of the determinant: keeps every root bracketed like bisection, converges superlinearly.
-    Each step evaluates only the brackets not yet at round-off width."""
-    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
-    if lo.size == 0:
-        return lo
-    flo, fhi = _det(lo, alpha2, phi, tip), _det(hi, alpha2, phi, tip)
-    side = np.zeros(lo.size, int)  # which end moved last: -1 lo, +1 hi
-    active = np.arange(lo.size)
-    for _ in range(100):
-        active = active[hi[active] - lo[active] > 4 * np.finfo(float).eps * np.abs(hi[active])]
-        if active.size == 0:
-            break
-        l, h, fl, fh, sd = lo[active], hi[active], flo[active], fhi[active], side[active]
-        denom = fh - fl
-        mid = np.where(denom != 0, h - fh * (h - l) / np.where(denom != 0, denom, 1.0), 0.5 * (l + h))
-        # fall back to bisection where the secant leaves the bracket or stalls at an end
-        mid = np.where((mid > l) & (mid < h), mid, 0.5 * (l + h))
-        fm = _det(mid, alpha2, phi, tip)
-        left = np.sign(fm) == np.sign(fl)  # the root is in [mid, hi]
-        l, fl_new = np.where(left, mid, l), np.where(left, fm, fl)
-        h, fh_new = np.where(~left, mid, h), np.where(~left, fm, fh)
-        # Illinois: the end that did not move twice running has its value halved
-        fh_new = np.where(left & (sd == -1), 0.5 * fh_new, fh_new)
-        fl_new = np.where(~left & (sd == 1), 0.5 * fl_new, fl_new)
-        exact = fm == 0
-        lo[active], hi[active] = np.where(exact, mid, l), np.where(exact, mid, h)
-        flo[active], fhi[active], side[active] = fl_new, fh_new, np.where(left, -1, 1)
-    return 0.5 * (lo + hi)
-
-
-
 def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -> list[float]:
     """All roots of the BC determinant in (lo, hi]: sign changes on a grid of step h, plus local
     minima of |D| that dip through zero (two roots closer than h, e.g. near coalescence), which a
@@ -193,7 +160,7 @@ def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -
         ch = ds[:-1] * ds[1:] < 0
         a_lo.append(sub[:-1][ch])
         a_hi.append(sub[1:][ch])
-    roots = _bisect(np.concatenate(a_lo), np.concatenate(a_hi), alpha2, phi, tip)
+    roots = bracketed_roots(lambda x: _det(x, alpha2, phi, tip), np.concatenate(a_lo), np.concatenate(a_hi))
     return sorted(list(roots) + exact)
 
 

@@ -42,6 +42,7 @@ import scipy.linalg as sla
 
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.case import Groups, Profile
+from icsi_pipette.roots import bracketed_roots
 
 METHODS = ("spectrum", "plain")
 FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
@@ -149,33 +150,6 @@ def _transfer(mu: np.ndarray, g: Groups) -> np.ndarray:
     return np.einsum("ki,ki->k", r1, np.linalg.solve(a, rhs)[..., 0])
 
 
-def _bracketed_roots(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The sign change of the batched f (K,) -> (K,) in each bracket [lo, hi] (K,): Illinois false
-    position (superlinear; one batched call per iteration, ~10), to a step below 4 eps |x|."""
-    a, b = lo.astype(float).copy(), hi.astype(float).copy()
-    fa, fb = f(a), f(b)
-    side = np.zeros(len(a))
-    x = 0.5 * (a + b)
-    live = np.ones(len(a), bool)
-    for _ in range(100):
-        xn = (a * fb - b * fa) / (fb - fa)
-        xn = np.where(np.isfinite(xn) & (xn > a) & (xn < b), xn, 0.5 * (a + b))
-        live &= np.abs(xn - x) > 4 * np.finfo(float).eps * np.abs(xn)
-        x = np.where(live, xn, x)
-        if not live.any():
-            break
-        fx = f(x)
-        live &= fx != 0
-        keep_a = live & (np.sign(fx) == np.sign(fb))  # the root is in [a, x]: x replaces b
-        keep_b = live & ~keep_a
-        b, fb = np.where(keep_a, x, b), np.where(keep_a, fx, fb)
-        a, fa = np.where(keep_b, x, a), np.where(keep_b, fx, fa)
-        fa = np.where(keep_a & (side == 1), 0.5 * fa, fa)  # Illinois: halve the end that stayed twice
-        fb = np.where(keep_b & (side == -1), 0.5 * fb, fb)
-        side = np.where(keep_a, 1, np.where(keep_b, -1, side))
-    return x
-
-
 def beam_static_gain(g: Groups) -> float:
     """H(0): tip deflection per unit static base offset (1 free, 0 pinned, 3/(3 + phi) spring, zeta = 0)."""
     if g.tip == "free":
@@ -215,7 +189,7 @@ def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
     if len(idx) < count:
         raise PipetteError(f"zeta = {g.zeta:g}: the beam has fewer than {count} real modes (beyond the "
                            f"flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
-    om = _bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1])
+    om = bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1])
     p = np.zeros(count)
     if g.tip != "pinned":  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
         mu0, dm = -om * om, 1e-5 * om * om

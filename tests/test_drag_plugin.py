@@ -72,10 +72,17 @@ def test_native_and_inertia_box_traces_agree(name, tip, monkeypatch):
 
 
 def test_export_and_scene_carry_no_plugin(tmp_path):
-    # the exported MJCF loads in any MuJoCo: the inertia-box drag, no <extension>
-    xml = pipette.export_mjcf(case.load("fig6_mercury"), tmp_path / "m.xml", segments=6)
+    # the exported MJCF loads in any MuJoCo: the inertia-box drag, no <extension>; the render scene
+    # (which attaches the pipette into scene.xml) likewise keeps the box drag
+    from icsi_pipette.models import scene
+
+    c = case.load("fig6_mercury")
+    xml = pipette.export_mjcf(c, tmp_path / "m.xml", segments=6)
     assert "icsi_pipette.drag" not in xml and "viscosity" in xml
     assert mujoco.MjModel.from_xml_string(xml).nplugin == 0
+    spec, _ = scene.build_scene_spec(c, width=64, height=64)
+    model = spec.compile()
+    assert model.nplugin == 0 and model.opt.viscosity > 0
 
 
 def test_a_profiled_chain_keeps_the_inertia_box_drag():
