@@ -25,7 +25,6 @@ from typing import Any, Sequence
 
 import numpy as np
 import scipy.linalg as sla
-from scipy import signal
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
@@ -563,6 +562,8 @@ def _convolution(omega: np.ndarray, kappa: float, base: BaseMotion, t: np.ndarra
     zero = np.zeros(1)
     # interval k's node data, padded so that the filters return x_0 .. x_K
     inputs = np.stack([np.r_[u[:-1], zero], np.r_[d[:-1], zero], np.r_[u[1:], zero], np.r_[d[1:], zero]])
+    from scipy import signal  # here, not at import: scipy.signal alone takes ~2.7 s to import
+
     R = np.empty((omega.size, t.size))
     bt = base(t)
     phis, Gs = _hermite_steps(omega, kappa, dt)

@@ -39,6 +39,7 @@ import math
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.case import Groups, Profile
@@ -55,6 +56,9 @@ STIFF_SPRING = {"phi": 400.0, "segments": 16, "power": 0.4, "step": 4, "max": 64
 # fig5_mercury with L_f/L = 0.5, e_max 0.26 % (N 32, m 16) vs 1.9 % (m 24); N 48: 0.35 % (m 16) vs 1.0 % (m 24)
 PROFILE_MATCH_FRACTION = 0.5
 PROFILE_MATCH_MAX = 16
+# constraint error (relative frequency, calibrate's default tolerance) below which a Newton iteration
+# that stops halving has reached the eigenvalues' round-off (1e-12..3e-11 on the Fig. 7 chains)
+ROUNDOFF = 1e-9
 _U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
 
 
@@ -216,6 +220,13 @@ class LinearChain:
     tip_row: np.ndarray
     null: np.ndarray | None
 
+    @functools.cached_property
+    def standard(self) -> np.ndarray:
+        """T (N, r) with T^T M T = I on the admissible q (pinned: within `null`): L^-T, M = L L^T."""
+        z = np.eye(len(self.mass)) if self.null is None else self.null
+        chol = np.linalg.cholesky(z.T @ self.mass @ z)
+        return z @ sla.solve_triangular(chol, np.eye(len(chol)), lower=True).T
+
 
 def linear_chain(g: Groups, length: np.ndarray, stiffness: np.ndarray, *, mass: np.ndarray | None = None,
                  com: np.ndarray | None = None, inertia: np.ndarray | None = None) -> LinearChain:
@@ -247,28 +258,28 @@ def linear_chain(g: Groups, length: np.ndarray, stiffness: np.ndarray, *, mass: 
 
 
 def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """omega^2 (r,), left and right eigenvectors in q (N, r) and the norms l^T M r (r,), sorted."""
+    """omega^2 (r,), left and right eigenvectors in q (N, r) and the norms l^T M r (r,), sorted.
+
+    Solved in the coordinates p of q = T p with T^T M T = I (ch.standard): A = T^T K T is symmetric
+    unless a follower load makes K not, and the left vectors of A are the rows of its right
+    vectors' inverse (~2x cheaper at N 16-52 than eig of M^-1 K plus two solves with M)."""
     kk = ch.stiffness if extra is None else ch.stiffness + extra
-    mm = ch.mass
-    z = ch.null
-    if z is not None:
-        kk, mm = z.T @ kk @ z, z.T @ mm @ z
+    t = ch.standard
+    a = t.T @ kk @ t
     if np.array_equal(kk, kk.T):
-        w2, vr = sla.eigh(kk, mm)
-        vl = vr
+        w2, y = np.linalg.eigh(a)
+        u = y
     else:
-        # eig of M^-1 K, left vectors from V^-1 (u^T A = w2 u^T, l = M^-1 u): ~5x cheaper at this
-        # size than scipy's generalized eig with left vectors (most of it vector normalisation)
-        w2, vr = np.linalg.eig(np.linalg.solve(mm, kk))
-        vl = np.linalg.solve(mm, np.linalg.inv(vr).T)
-        if np.abs(w2.imag).max() > 1e-9 * np.abs(w2).max():
+        wr, wi, _, y, info = lapack.dgeev(a, compute_vl=0)
+        if info != 0 or np.abs(wi).max() > 1e-9 * np.abs(wr).max():
             raise PipetteError("the calibrated chain has complex modes (flutter); accepted: a smaller zeta")
-        order = np.argsort(w2.real)
-        w2, vl, vr = w2.real[order], vl[:, order].real, vr[:, order].real
-    nrm = np.einsum("in,ij,jn->n", vl, mm, vr)
-    if z is not None:
-        vl, vr = z @ vl, z @ vr
-    return w2, vl, vr, nrm
+        if np.any(wi):  # a pair split by round-off only: dgeev stores it as (re, im) columns
+            w2c, yc = np.linalg.eig(a)
+            wr, y = w2c.real, yc.real
+        order = np.argsort(wr)
+        w2, y = wr[order], y[:, order]
+        u = np.linalg.inv(y).T
+    return w2, t @ u, t @ y, np.einsum("in,in->n", u, y)
 
 
 def chain_modes(ch: LinearChain) -> tuple[np.ndarray, np.ndarray]:
@@ -350,19 +361,23 @@ def _constraints(base: LinearChain, x: np.ndarray, target: np.ndarray, static: f
 
 
 def _newton(base: LinearChain, x: np.ndarray, x_ref: np.ndarray, target: np.ndarray, static: float | None,
-            iters: int, tol: float) -> tuple[np.ndarray, float]:
-    """Newton on the constraints with minimum-norm steps towards x_ref (log k)."""
-    err = np.inf
+            iters: int, tol: float) -> tuple[np.ndarray, float, tuple | None]:
+    """Newton on the constraints with minimum-norm steps towards x_ref (log k): x, its error and its
+    _constraints (None if the iterations ran out). Stops below `tol`, or at the round-off floor: below
+    ROUNDOFF an error that no longer halves is noise (the eigenvalues' own), not progress."""
+    err, prev = np.inf, np.inf
     for _ in range(iters):
-        c, jm, _ = _constraints(base, x, target, static)
+        last = _constraints(base, x, target, static)
+        c, jm = last[0], last[1]
         err = float(np.abs(c).max())
-        if err < tol:
-            break
+        if err < tol or ROUNDOFF > err > 0.5 * prev:
+            return x, err, last
+        prev = err
         y = np.linalg.lstsq(jm @ jm.T, jm @ (x - x_ref) - c, rcond=None)[0]
         dx = x_ref + jm.T @ y - x
         big = np.abs(dx).max()
         x = x + (dx * (0.5 / big) if big > 0.5 else dx)
-    return x, err
+    return x, err, None
 
 
 def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float | None,
@@ -373,18 +388,18 @@ def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float
     base, k_ref: the stiffness-free chain and the reference stiffness (default: uniform rods, plain)."""
     x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
     base = linear_chain(g, h, np.zeros(len(h))) if base is None else base
-    x, err = _newton(base, x0.copy(), x0, target, static, iters, tol)
+    x, err, _ = _newton(base, x0.copy(), x0, target, static, iters, tol)
     return np.exp(x), err
 
 
-def participation_jacobian(ch: LinearChain, m: int) -> tuple[np.ndarray, np.ndarray]:
+def participation_jacobian(ch: LinearChain, m: int, eig: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Tip participations P_n (m,) of the chain and dP_n / d k_i (m, N) (k_i = hinge stiffness).
 
     P_n = (t.r_n) (l_n.m_b - l_n.k_b / w_n^2) / (l_n^T M r_n) is invariant to the scaling of r_n and
     l_n, so the eigenvector derivatives need only their components along the other modes:
     dr_n/dk_i = sum_{j != n} r_j l_j[i] r_n[i] / ((w_n^2 - w_j^2) l_j^T M r_j) (l_n alike), exact
-    for distinct frequencies. ch.null must be None (free or spring tip)."""
-    w2, vl, vr, nrm = _eig(ch)
+    for distinct frequencies. ch.null must be None (free or spring tip). eig: _eig(ch) if already known."""
+    w2, vl, vr, nrm = _eig(ch) if eig is None else eig
     a, b, c = ch.tip_row @ vr, vl.T @ ch.m_b, vl.T @ ch.k_b
     p = a * (b - c / w2) / nrm
     diff = w2[:m, None] - w2[None, :]
@@ -416,16 +431,17 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
     x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
     x = np.log(k)
 
-    def objective(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def objective(x: np.ndarray, eig: tuple | None = None) -> tuple[float, np.ndarray, np.ndarray]:
         p, dp = participation_jacobian(dataclasses.replace(base, stiffness=base.stiffness + np.diag(np.exp(x))),
-                                       len(target))
+                                       len(target), eig)
         r = np.concatenate([weight * (p - p_beam), reg * (x - x0)])
         jr = np.vstack([weight[:, None] * dp * np.exp(x)[None, :], reg * np.eye(n)])
         return float(r @ r), r, jr
 
     f, r, jr = objective(x)
+    here = None  # _constraints at x, when the accepted projection already computed it
     for _ in range(iters):
-        c, jc, _ = _constraints(base, x, target, static)
+        c, jc, _ = here if here is not None else _constraints(base, x, target, static)
         nc = len(c)
         kkt = np.zeros((n + nc, n + nc))
         kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = jr.T @ jr, jc.T, jc
@@ -433,16 +449,16 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
         dx *= min(1.0, 0.3 / max(np.abs(dx).max(), 1e-300))  # trust region in log k
         accepted = False
         for alpha in 0.5 ** np.arange(8):
-            xt, err = _newton(base, x + alpha * dx, x + alpha * dx, target, static, 20, tol)
-            if err < tol:
-                ft, rt, jrt = objective(xt)
+            xt, err, last = _newton(base, x + alpha * dx, x + alpha * dx, target, static, 20, tol)
+            if err <= ROUNDOFF:
+                ft, rt, jrt = objective(xt, None if last is None else last[2])
                 if ft < f:
                     accepted = True
                     break
         if not accepted:
             break
         done = f - ft < 1e-8 * f
-        x, f, r, jr = xt, ft, rt, jrt
+        x, f, r, jr, here = xt, ft, rt, jrt, last
         if done:
             break
     return np.exp(x)
