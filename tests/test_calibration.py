@@ -248,6 +248,26 @@ def _mujoco_error(c: case.Case, **kwargs) -> float:
     return compare(analytic.trace(c), run.trace(c, progress=False, **kwargs))["e_max"]
 
 
+def test_participation_fit_moves_off_the_minimum_norm_start_at_a_stiff_spring():
+    # Fig. 7(a), mercury, k_L 100 N/m (N 36, m 25): the fit's projections reach only the eigenvalues'
+    # round-off (1e-12..3e-11); a Newton that insists on 1e-12 rejects every step and the fit ends
+    # where it starts (measured: weighted P residual 6.19e-3 both). Stopping at the round-off floor
+    # the fit gets 4.87e-3 with the frequencies still exact; 10 % is half the measured gain.
+    from icsi_pipette.models import pipette
+
+    c = _fig7_point("fig7a", 57)
+    d = pipette.design(c)
+    res = {}
+    for fit in ("minimum_norm", "participation"):
+        ch = cal.calibrate(c.groups, d.segments, d.timestep, fit=fit)
+        w = cal.fit_weight(ch.target_omega, c.groups.kappa)
+        res[fit] = np.linalg.norm(w * (ch.participation_chain - ch.participation_beam))
+        np.testing.assert_allclose(ch.model_omega, cal.prewarp(ch.target_omega, c.groups.kappa, d.timestep),
+                                   rtol=1e-9)
+    assert ch.matched == 25
+    assert res["participation"] < 0.9 * res["minimum_norm"], res
+
+
 def test_free_segments_where_the_output_interval_sets_dt():
     # fig7c, mercury, L = 2.4 mm: the slow modes let N = 16 step at the output interval (dt* = 0.002),
     # so N = 24 costs no extra steps; measured e_max 2.80 % at N = 16, 1.14 % at the automatic N = 24
