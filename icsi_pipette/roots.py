@@ -12,7 +12,8 @@ def bracketed_roots(f: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: n
     """The sign change of f in each bracket [lo, hi] (K,) -> (K,).
 
     Vectorised Illinois iteration (regula falsi that halves the stale end's value): keeps every
-    root bracketed like bisection and converges superlinearly. f maps an array of points to their
+    root bracketed like bisection and converges superlinearly; bisection only where the secant
+    point falls outside the bracket (round-off) or is NaN. f maps an array of points to their
     values (batched); each step evaluates only the brackets not yet at round-off width (4 eps |hi|).
     """
     lo, hi = np.asarray(lo, float).copy(), np.asarray(hi, float).copy()
@@ -28,8 +29,10 @@ def bracketed_roots(f: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: n
         l, h, fl, fh, sd = lo[active], hi[active], flo[active], fhi[active], side[active]
         denom = fh - fl
         mid = np.where(denom != 0, h - fh * (h - l) / np.where(denom != 0, denom, 1.0), 0.5 * (l + h))
-        # fall back to bisection where the secant leaves the bracket or stalls at an end
-        mid = np.where((mid > l) & (mid < h), mid, 0.5 * (l + h))
+        # at least 2 eps |h| inside either end (Dekker's minimum step): a secant point that sits on the
+        # root then closes the bracket next step; bisecting instead took ~20 halvings per root
+        delta = 2 * np.finfo(float).eps * np.abs(h)
+        mid = np.where((mid >= l) & (mid <= h), np.clip(mid, l + delta, h - delta), 0.5 * (l + h))
         fm = f(mid)
         left = np.sign(fm) == np.sign(fl)  # the root is in [mid, hi]
         l, fl_new = np.where(left, mid, l), np.where(left, fm, fl)
