@@ -422,7 +422,7 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
 
     Minimises ||weight (P_chain - P_beam)||^2 + reg^2 ||log k - log k_plain||^2 over the constraint
     manifold (Gauss-Newton steps from the KKT system of the linearised problem, each projected back
-    onto the constraints by _newton and accepted only if the objective decreases): the frequencies
+    onto the constraints by _newton to ROUNDOFF and accepted only if the objective decreases): the frequencies
     and the static gain stay exact, so the result is never worse than the minimum-norm start in the
     objective. weight: fit_weight (ringing after the impulsive start, or the forced response at the
     drive under heavy drag, relative to mode 1)."""
