@@ -48,6 +48,30 @@ def _cpu_s() -> float:
                for k in ("ru_utime", "ru_stime"))
 
 
+def reference_step_us(*, repeats: int = 3, steps: int = 5000) -> float:
+    """us per MuJoCo step of one fixed model (fig7a's first point: the N = 16 chain with the default
+    drag), min of `repeats` rollouts: the host's speed at that moment, so that walls measured in
+    different hours can be compared (it has varied 2x on this VM)."""
+    import mujoco
+    import numpy as np
+    from mujoco import rollout
+
+    from icsi_pipette.models import pipette
+    from icsi_pipette.sim import run as sim_run
+
+    m = pipette.build_model(sweep.load("fig7a").points[0].case)
+    d = mujoco.MjData(m)
+    state = np.empty((1, mujoco.mj_stateSize(m, sim_run.STATE)))
+    mujoco.mj_getState(m, d, state[0], sim_run.STATE)
+    ctrl = np.zeros((1, steps, m.nu))
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rollout.rollout(m, d, state, ctrl, nstep=steps)
+        best = min(best, time.perf_counter() - t0)
+    return best / steps * 1e6
+
+
 def _subset(s: sweep.Sweep, every: int, methods: tuple[str, ...] | None) -> sweep.Sweep:
     pts = s.points[::every]
     if methods:
@@ -66,6 +90,7 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
     used = sorted({m for s in subs for m in s.methods})
     out = []
     for w in workers:
+        ref_us = reference_step_us()
         load0 = os.getloadavg()[0]
         steal0, cpu0 = _steal(), _cpu_s()
         t0 = time.perf_counter()
@@ -82,7 +107,7 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
         out.append({"executor": "serial" if w == 1 else f"processes({w})", "workers": w, "sweeps": ",".join(sweeps),
                     "every": every, "points": n, "failed": failed, "wall_s": wall, "points_per_s": n / wall,
                     "per_point_s": per, "projected_180_s": wall * GOAL_POINTS / n, "load_start": load0,
-                    "load_end": os.getloadavg()[0], "cpu_s": cpu, "steal": steal})
+                    "load_end": os.getloadavg()[0], "cpu_s": cpu, "steal": steal, "ref_step_us": ref_us})
     return out
 
 
@@ -99,17 +124,18 @@ def main() -> None:
     used = sorted({m for s in subs for m in s.methods})
     print(f"sweeps: {', '.join(args.sweeps)} ({n} points, every {args.every}); methods: {', '.join(used)}; "
           f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}\n")
-    print(_row(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "points/s",
+    print(_row(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "N = 16 step [us]", "points/s",
                 *[f"mean {m} [s/pt]" for m in used], f"projected {GOAL_POINTS} pts [s]", f"goal < {GOAL_S:g} s"]))
-    print(_row(["---"] * (9 + len(used))))
+    print(_row(["---"] * (10 + len(used))))
     for w in args.workers:
         r = run(sweeps=tuple(args.sweeps), workers=(w,), every=args.every, methods=methods)[0]
         print(_row([r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}",
-                    f"{r['steal']:.0%}", f"{r['points_per_s']:.2f}",
+                    f"{r['steal']:.0%}", f"{r['ref_step_us']:.1f}", f"{r['points_per_s']:.2f}",
                     *[f"{r['per_point_s'][m]:.2f}" for m in used], f"{r['projected_180_s']:.0f}",
                     "yes" if r["projected_180_s"] < GOAL_S else "no"]), flush=True)
     print(f"\nload average at end: {os.getloadavg()[0]:.2f}. CPU: user + system seconds of all processes; "
-          "steal: the share of the cores' time the hypervisor gave other guests (it inflates the walls)")
+          "steal: the share of the cores' time the hypervisor gave other guests (it inflates the walls); "
+          "N = 16 step: one MuJoCo step of fig7a's first point, measured alone before the run (the host's speed)")
 
 if __name__ == "__main__":
     main()

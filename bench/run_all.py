@@ -320,13 +320,14 @@ def _nth(k: int) -> str:
 def section_sweep(quick: bool, log) -> tuple[str, list[dict]]:
     rows = bench_sweep.run(quick, every=20 if quick else 3)
     methods = sorted({m for r in rows for m in r["per_point_s"]})
-    t = _table(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "points/s",
+    t = _table(["executor", "points", "failed", "wall [s]", "CPU [s]", "steal", "N = 16 step [us]", "points/s",
                 *[f"{m} [s/pt]" for m in methods], "load at start"],
                [[r["executor"], r["points"], r["failed"], f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}", f"{r['steal']:.0%}",
-                 f"{r['points_per_s']:.2f}", *[f"{r['per_point_s'][m]:.3f}" for m in methods],
+                 f"{r['ref_step_us']:.1f}", f"{r['points_per_s']:.2f}", *[f"{r['per_point_s'][m]:.3f}" for m in methods],
                  f"{r['load_start']:.2f}"] for r in rows])
     text = (f"Fig. 7 sweeps (fig7a, fig7b, fig7c), every {_nth(rows[0]['every'])} point, analytic + MuJoCo at default "
-            f"fidelity, fresh output folders, one BLAS thread per process (bench/bench_sweep.py):\n\n{t}")
+            f"fidelity, fresh output folders, one BLAS thread per process (bench/bench_sweep.py; N = 16 step: one MuJoCo "
+            f"step of fig7a's first point, measured alone before each run, the host's speed at that moment):\n\n{t}")
     if len(rows) == 2:
         text += f"\n\nparallel / serial throughput: {rows[1]['points_per_s'] / rows[0]['points_per_s']:.2f}x on 2 cores."
     log(text)
