@@ -249,10 +249,10 @@ def _mujoco_error(c: case.Case, **kwargs) -> float:
 
 
 def test_participation_fit_moves_off_the_minimum_norm_start_at_a_stiff_spring():
-    # Fig. 7(a), mercury, k_L 37.9 N/m (phi 2747, N 36, m 25): the fit's projections reach only the eigenvalues'
-    # round-off (1e-12..3e-11); a Newton that insists on 1e-12 rejects every step and the fit ends
-    # where it starts (measured: weighted P residual 6.19e-3 both). Stopping at the round-off floor
-    # the fit gets 4.87e-3 with the frequencies still exact; 10 % is half the measured gain.
+    # Fig. 7(a), mercury, k_L 37.9 N/m (phi 2747, N 36, m 25): the fit's projections reach only the
+    # eigenvalues' round-off (1e-12..3e-11); a Newton that insists on 1e-12 rejects every step and the
+    # fit ends where it starts (measured: weighted P residual 6.19e-3 both). Stopping at the round-off
+    # floor the fit gets 4.87e-3 with the frequencies still exact; 10 % is half the measured gain.
     from icsi_pipette.models import pipette
 
     c = _fig7_point("fig7a", 57)
