@@ -22,6 +22,12 @@ import resource  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from mujoco import rollout  # noqa: E402
+
+from icsi_pipette.models import pipette  # noqa: E402
+from icsi_pipette.sim import run as sim_run  # noqa: E402
 from icsi_pipette.sim import sweep  # noqa: E402
 
 GOAL_S, GOAL_POINTS = 60.0, 180
@@ -52,13 +58,6 @@ def reference_step_us(*, repeats: int = 3, steps: int = 5000) -> float:
     """us per MuJoCo step of one fixed model (fig7a's first point: the N = 16 chain with the default
     drag), min of `repeats` rollouts: the host's speed at that moment, so that walls measured in
     different hours can be compared (it has varied 2x on this VM)."""
-    import mujoco
-    import numpy as np
-    from mujoco import rollout
-
-    from icsi_pipette.models import pipette
-    from icsi_pipette.sim import run as sim_run
-
     m = pipette.build_model(sweep.load("fig7a").points[0].case)
     d = mujoco.MjData(m)
     state = np.empty((1, mujoco.mj_stateSize(m, sim_run.STATE)))

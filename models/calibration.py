@@ -56,8 +56,8 @@ STIFF_SPRING = {"phi": 400.0, "segments": 16, "power": 0.4, "step": 4, "max": 64
 # fig5_mercury with L_f/L = 0.5, e_max 0.26 % (N 32, m 16) vs 1.9 % (m 24); N 48: 0.35 % (m 16) vs 1.0 % (m 24)
 PROFILE_MATCH_FRACTION = 0.5
 PROFILE_MATCH_MAX = 16
-# constraint error (relative frequency, calibrate's default tolerance) below which a Newton iteration
-# that stops halving has reached the eigenvalues' round-off (1e-12..3e-11 on the Fig. 7 chains)
+# constraint error (relative frequency) below which a Newton iteration that stops halving has reached
+# the eigenvalues' round-off (1e-12..3e-11 on the Fig. 7 chains); calibrate's default tolerance too
 ROUNDOFF = 1e-9
 _U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
 
@@ -141,13 +141,9 @@ def _bc_matrix(mu, g: Groups) -> tuple[np.ndarray, np.ndarray]:
     return rows, x1
 
 
-def beam_transfer(mu: float, g: Groups) -> float:
-    """Tip / base H(mu) of the beam (mu = s^2 + kappa s, real, mu < 0 between resonances)."""
-    return float(_transfer(np.array([mu], float), g)[0])
-
-
 def _transfer(mu: np.ndarray, g: Groups) -> np.ndarray:
-    """beam_transfer at each of mu (K,): (K,)."""
+    """Tip / base H(mu) (K,) of the beam at each mu (K,) (mu = s^2 + kappa s, real; mu < 0 between
+    resonances)."""
     a, r1 = _bc_matrix(mu, g)
     rhs = np.zeros(a.shape[:-1] + (1,))
     rhs[..., 0, 0] = 1.0
@@ -262,7 +258,7 @@ def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, 
 
     Solved in the coordinates p of q = T p with T^T M T = I (ch.standard): A = T^T K T is symmetric
     unless a follower load makes K not, and the left vectors of A are the rows of its right
-    vectors' inverse (~2x cheaper at N 16-52 than eig of M^-1 K plus two solves with M)."""
+    vectors' inverse (1.3-1.5x cheaper at N 16-52 than eig of M^-1 K plus two solves with M)."""
     kk = ch.stiffness if extra is None else ch.stiffness + extra
     t = ch.standard
     a = t.T @ kk @ t
@@ -415,17 +411,18 @@ def participation_jacobian(ch: LinearChain, m: int, eig: tuple | None = None) ->
 
 
 def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarray, static: float | None,
-                       p_beam: np.ndarray, weight: np.ndarray, iters: int = 40, tol: float = 1e-12,
-                       reg: float = 1e-3, *, base: LinearChain | None = None,
-                       k_ref: np.ndarray | None = None) -> np.ndarray:
+                       p_beam: np.ndarray, weight: np.ndarray, err: float, iters: int = 40, tol: float = 1e-12,
+                       reg: float = 1e-3, *, tolerance: float = ROUNDOFF, base: LinearChain | None = None,
+                       k_ref: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Use the N - m (- 1) free directions of the stiffness solution to fit the participations.
 
     Minimises ||weight (P_chain - P_beam)||^2 + reg^2 ||log k - log k_plain||^2 over the constraint
     manifold (Gauss-Newton steps from the KKT system of the linearised problem, each projected back
-    onto the constraints by _newton to ROUNDOFF and accepted only if the objective decreases): the frequencies
-    and the static gain stay exact, so the result is never worse than the minimum-norm start in the
-    objective. weight: fit_weight (ringing after the impulsive start, or the forced response at the
-    drive under heavy drag, relative to mode 1)."""
+    onto the constraints by _newton, accepted if it meets `tolerance` and the objective decreases):
+    the frequencies and the static gain stay exact, so the result is never worse than the
+    minimum-norm start in the objective. weight: fit_weight (ringing after the impulsive start, or the
+    forced response at the drive under heavy drag, relative to mode 1). err: the constraint error of
+    k. Returns the fitted stiffness and its constraint error."""
     n = len(h)
     base = linear_chain(g, h, np.zeros(n)) if base is None else base
     x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
@@ -449,8 +446,8 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
         dx *= min(1.0, 0.3 / max(np.abs(dx).max(), 1e-300))  # trust region in log k
         accepted = False
         for alpha in 0.5 ** np.arange(8):
-            xt, err, last = _newton(base, x + alpha * dx, x + alpha * dx, target, static, 20, tol)
-            if err <= ROUNDOFF:
+            xt, err_t, last = _newton(base, x + alpha * dx, x + alpha * dx, target, static, 20, tol)
+            if err_t <= tolerance:
                 ft, rt, jrt = objective(xt, None if last is None else last[2])
                 if ft < f:
                     accepted = True
@@ -458,10 +455,10 @@ def _fit_participation(g: Groups, h: np.ndarray, k: np.ndarray, target: np.ndarr
         if not accepted:
             break
         done = f - ft < 1e-8 * f
-        x, f, r, jr, here = xt, ft, rt, jrt, last
+        x, f, r, jr, here, err = xt, ft, rt, jrt, last, err_t
         if done:
             break
-    return np.exp(x)
+    return np.exp(x), err
 
 
 def fit_weight(omega: np.ndarray, kappa: float) -> np.ndarray:
@@ -498,7 +495,7 @@ def _continuous_match_count(groups: Groups, segments: int, m_max: int, static: b
 
 def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, method: str = "spectrum",
               modes: int | None = None, static: bool = True, fit: str = "participation",
-              tolerance: float = 1e-9) -> ChainCalibration:
+              tolerance: float = ROUNDOFF) -> ChainCalibration:
     """Chain parameters for `groups` with `segments` uniform rods.
 
     timestep: the MuJoCo Euler dt (units of 1/f0) to pre-warp for; None = match the continuous
@@ -545,8 +542,8 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         k, err = _solve_stiffness(groups, h, target, g_static if want_static else None)
         if err <= tolerance and np.all(np.isfinite(k)):
             if robust and groups.tip != "pinned" and m < n:
-                k = _fit_participation(groups, h, k, target, g_static if want_static else None, beam_p[:m],
-                                       fit_weight(omega_beam, groups.kappa))
+                k, err = _fit_participation(groups, h, k, target, g_static if want_static else None, beam_p[:m],
+                                            fit_weight(omega_beam, groups.kappa), err, tolerance=tolerance)
             break
         notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
         m -= 1
@@ -640,7 +637,7 @@ def fem_modes(g: Groups, profile: Profile, count: int) -> tuple[np.ndarray, np.n
 
 
 def calibrate_profiled(groups: Groups, profile: Profile, segments: int, timestep: float | None = None,
-                       *, fit: str = "participation", tolerance: float = 1e-9) -> ChainCalibration:
+                       *, fit: str = "participation", tolerance: float = ROUNDOFF) -> ChainCalibration:
     """The spectrum calibration for a profiled section: profiled_rods (integrated mass, COM, inertia),
     hinges solved so that the first m = min(floor(N / 2), 16) chain frequencies equal the
     FEM's (pre-warped for Euler at `timestep` with the shoulder's kappa), the static tip gain too
@@ -663,8 +660,9 @@ def calibrate_profiled(groups: Groups, profile: Profile, segments: int, timestep
         k, err = _solve_stiffness(groups, h, target, g_static if want_static else None, base=base, k_ref=k_ref)
         if err <= tolerance and np.all(np.isfinite(k)):
             if fit == "participation" and groups.tip != "pinned" and m < n:
-                k = _fit_participation(groups, h, k, target, g_static if want_static else None, p_fem[:m],
-                                       fit_weight(om_fem[:m], groups.kappa), base=base, k_ref=k_ref)
+                k, err = _fit_participation(groups, h, k, target, g_static if want_static else None, p_fem[:m],
+                                            fit_weight(om_fem[:m], groups.kappa), err, tolerance=tolerance,
+                                            base=base, k_ref=k_ref)
             break
         notes.append(f"Newton did not converge with m = {m} (residual {err:.1e}); retried with m = {m - 1}")
         m -= 1

@@ -1,5 +1,5 @@
 // icsi_pipette.drag: the fluid drag of a chain whose drag is proportional to its mass, as a MuJoCo
-// passive-force plugin (models/drag_plugin.py builds and loads it; docs/MUJOCO.md section 5).
+// passive-force plugin (models/drag_plugin.py builds and loads it; docs/MUJOCO.md section 3).
 //
 //   qfrc_passive -= kappa (M qvel - sum_excluded m_b qvel_b)
 //
@@ -74,7 +74,8 @@ static void drag_destroy(mjData* d, int instance) {
 
 static void drag_copy(mjData* dest, const mjModel* m, const mjData* src, int instance) {
   Drag* g = (Drag*)malloc(sizeof(Drag));
-  if (g) memcpy(g, (const void*)src->plugin_data[instance], sizeof(Drag));
+  if (!g) mju_error("icsi_pipette.drag: out of memory copying the plugin data");  // never a drag-free copy
+  memcpy(g, (const void*)src->plugin_data[instance], sizeof(Drag));
   dest->plugin_data[instance] = (uintptr_t)g;
 }
 

@@ -2,7 +2,7 @@
 
 MuJoCo's inertia-box fluid model computes one body Jacobian per segment (O(N^2) per step: 30-40 %
 of a step of the pipette chain). The pipette's drag is proportional to its mass (segment mass h,
-inertia h^3/12, drag c h and c h^3/12; docs/MUJOCO.md section 5), so it equals kappa times the
+inertia h^3/12, drag c h and c h^3/12; docs/MUJOCO.md section 3), so it equals kappa times the
 chain's momentum M qvel, which the plugin takes from the factorised mass matrix MuJoCo already has.
 Same force to rounding (tests/test_drag_plugin.py), fewer operations.
 

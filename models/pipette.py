@@ -30,9 +30,9 @@ c h and the torque c h^3 / 12: with mu = 2 c / (3 pi) that is d = h / 2 (= m / 2
 segment, rhoA = 1); the axial inertia (which plain bending never feels) is chosen to give that d.
 docs/MUJOCO.md derives it. Being c times the chain's mass matrix, the same force is also the
 compiled passive-force plugin `fluid_drag` (models/drag_plugin.py: c x the momentum M qvel of all
-bodies but the holder, from the factorised M; steps 0.56-0.79 of the cost), which the planar
-uniform chain uses where it builds (build_spec(native=...); the exported MJCF keeps the inertia
-box). A profiled case (Case.profile) gets segments with the integrated mass, COM and inertia of its
+bodies but the holder, from the factorised M; a step costs 0.56-0.86 of the inertia-box one,
+bench/RESULTS.md), which the planar uniform chain uses where it builds (build_spec(native=...); the
+exported MJCF keeps the inertia box). A profiled case (Case.profile) gets segments with the integrated mass, COM and inertia of its
 section and hinges from its flexibility (docs/variants/profile.md).
 """
 

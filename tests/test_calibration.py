@@ -262,8 +262,13 @@ def test_participation_fit_moves_off_the_minimum_norm_start_at_a_stiff_spring():
         ch = cal.calibrate(c.groups, d.segments, d.timestep, fit=fit)
         w = cal.fit_weight(ch.target_omega, c.groups.kappa)
         res[fit] = np.linalg.norm(w * (ch.participation_chain - ch.participation_beam))
-        np.testing.assert_allclose(ch.model_omega, cal.prewarp(ch.target_omega, c.groups.kappa, d.timestep),
-                                   rtol=1e-9)
+        target = cal.prewarp(ch.target_omega, c.groups.kappa, d.timestep)
+        np.testing.assert_allclose(ch.model_omega, target, rtol=1e-9)
+        # `residual` is the constraint error of the stiffness returned (after the fit), not of its
+        # start: measured equal to the frequencies' own error within 6e-24 (both ~3e-12)
+        g_beam, g_chain = ch.static_gain
+        own = max(np.abs(np.log(ch.model_omega / target)).max(), abs(g_chain - g_beam) / abs(g_beam))
+        assert abs(ch.residual - own) <= 1e-14, (ch.residual, own)
     assert ch.matched == 25
     assert res["participation"] < 0.9 * res["minimum_norm"], res
 

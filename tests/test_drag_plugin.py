@@ -1,5 +1,5 @@
 """The compiled drag (models/drag_plugin.c): the same force as the inertia-box drag, the same traces,
-a portable export, and a clean fallback. Its speed is in bench/bench_mujoco.py, not here."""
+a portable export, and a clean fallback. Its speed is in bench/bench_drag.py, not here."""
 
 from __future__ import annotations
 
