@@ -5,13 +5,11 @@ import time
 import numpy as np
 
 from icsi_pipette.compare import analytic as an
-from icsi_pipette.models import case
-
-
+from icsi_pipette.models import casefile
 def main() -> None:
     print(f"{'case':24s} {'modes':>5s} {'closed form R + sum [ms]':>26s}")
     for name in ("fig5_empty_scaled", "fig5_mercury_scaled", "fig6_empty_scaled"):
-        c = case.load(name)
+        c = casefile.load(name)
         e = an.eigen(c.groups, 60)
         t = c.time_grid()
         best = np.inf

@@ -13,7 +13,8 @@ import argparse
 import time
 
 import mujoco
-from icsi_pipette.models import drag_plugin, pipette
+from icsi_pipette.models import pipette
+from icsi_pipette.sim import plugin
 from icsi_pipette.sim import sweep
 
 
@@ -27,8 +28,8 @@ def _us_per_step(model: mujoco.MjModel, steps: int) -> float:
 
 def run(*, steps: int = 20000, repeat: int = 3, points: tuple[int, ...] = (0, 15, 17, 19)) -> list[dict]:
     """One row per Fig. 7(a) point: N, k_L and us/step for box, plugin and no drag (min of repeat)."""
-    if not drag_plugin.available():
-        raise SystemExit(f"bench_drag: the compiled drag is unavailable: {drag_plugin.status()}")
+    if not plugin.available():
+        raise SystemExit(f"bench_drag: the compiled drag is unavailable: {plugin.status()}")
     pts = sweep.load("fig7a").points
     rows = []
     for index in points:

@@ -22,8 +22,9 @@ import time
 import numpy as np
 
 from icsi_pipette.compare import analytic, metrics
-from icsi_pipette.models import case, pipette
-from icsi_pipette.models.case import MujocoSettings
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case, MujocoSettings
+from icsi_pipette.models import pipette
 from icsi_pipette.sim import run as sim_run
 
 SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
@@ -40,7 +41,7 @@ def _row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
-def _run(c: case.Case, ref, *, segments=None, timestep=None, repeat: int = 1, linear=None) -> dict:
+def _run(c: Case, ref, *, segments=None, timestep=None, repeat: int = 1, linear=None) -> dict:
     if segments is not None or timestep is not None:
         c = c.replace(mujoco=dataclasses.replace(c.mujoco, segments=segments or c.mujoco.segments,
                                                  timestep_star=timestep))
@@ -75,14 +76,14 @@ def _clear_caches() -> None:
     """Cold runs: the calibration (and its exact beam targets) is recomputed and timed every time."""
     getattr(pipette.calibration, "cache_clear", lambda: None)()
     try:
-        from icsi_pipette.models import calibration as spectral
+        from icsi_pipette.sim import calibration as spectral
 
         spectral.beam_modes.cache_clear()
     except (ImportError, AttributeError):
         pass
 
 
-def point(c: case.Case, ref, *, segments: int, variant: str, repeat: int | None = None,
+def point(c: Case, ref, *, segments: int, variant: str, repeat: int | None = None,
           linear: bool | None = None) -> dict:
     """One MuJoCo run of `c` with N = segments: wall (perf_counter) and CPU (process_time) of
     sim.run.trace including design, calibration and model build (caches cleared), min over repeats
@@ -127,7 +128,7 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: 
     segments = segments or ((10, 16, 24) if quick else SCAN_SEGMENTS)
     linear_segments = linear_segments if linear_segments is not None else ((16,) if quick else LINEAR_SEGMENTS)
     for name in cases:
-        c = case.load(name)
+        c = casefile.load(name)
         ref = analytic.trace(c)
         for variant in variants:
             last = 0.0
@@ -190,7 +191,7 @@ def paper(repeat: int) -> None:
     print(_row(["case", "fidelity", "calibration", "N", "dt*", "steps", "wall [s]", "e_max", "rms", "tracking [a0]"]))
     print(_row(["---"] * 10))
     for name in PAPER:
-        c = case.load(name)
+        c = casefile.load(name)
         ref = analytic.trace(c)
         for fid in ("default", "high"):
             cc = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=fid))
@@ -217,7 +218,7 @@ def convergence(ns: list[int]) -> None:
     print(_row(["tip", "N", "mode 1", "order", "mode 2", "order", "mode 3", "order"]))
     print(_row(["---"] * 8))
     for tip, sc in variants.items():
-        c = case.from_dict({"scaled": sc}, name=tip)
+        c = casefile.from_dict({"scaled": sc}, name=tip)
         exact = np.array([m.omega for m in analytic.modes(c, count=3)])
         errs = []
         for n in ns:
@@ -231,7 +232,7 @@ def convergence(ns: list[int]) -> None:
     print(_row(["case", "N", "dt*", "steps", "wall [s]", "e_max geometric", "order", "e_max linear", "order"]))
     print(_row(["---"] * 9))
     for name in ("fig4_mercury", "fig5_mercury", "fig6_empty"):
-        c = case.load(name)
+        c = casefile.load(name)
         ref = analytic.trace(c)
         geo = [_run(c, ref, segments=n, linear=False) for n in ns]
         lin = [_run(c, ref, segments=n, linear=True) for n in ns]
@@ -252,11 +253,11 @@ def designed() -> None:
     """Cases beyond the paper: a large follower load, a soft membrane spring, another geometry."""
     base = {"kind": "decaying_sine"}
     cases = [
-        case.from_dict({"scaled": {"lambda": 5.384, "kappa": 64.35, "eta": 0.1667, "tip": "spring", "phi": 32.6,
+        casefile.from_dict({"scaled": {"lambda": 5.384, "kappa": 64.35, "eta": 0.1667, "tip": "spring", "phi": 32.6,
                                    "zeta": 40.0}, "excitation": base}, name="large_axial_load"),
-        case.from_dict({"scaled": {"lambda": 0.4676, "kappa": 5.589, "eta": 0.1667, "tip": "spring", "phi": 0.5}},
+        casefile.from_dict({"scaled": {"lambda": 0.4676, "kappa": 5.589, "eta": 0.1667, "tip": "spring", "phi": 0.5}},
                        name="soft_spring"),
-        case.from_dict({"pipette": {"length": 0.6e-3, "outer_diameter": 14e-6, "inner_diameter": 10e-6,
+        casefile.from_dict({"pipette": {"length": 0.6e-3, "outer_diameter": 14e-6, "inner_diameter": 10e-6,
                                     "youngs_modulus": 63.4e9}, "fill": {"material": "fluorinert"},
                         "medium": {"damping": 0.01},
                         "excitation": {"amplitude": 5e-6, "frequency": 8000.0, "decay_rate": 500.0}},

@@ -30,9 +30,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from peers import elastica, flexcomp  # noqa: E402
 
 from icsi_pipette.compare.metrics import compare  # noqa: E402
-from icsi_pipette.models import case as case_mod  # noqa: E402
-from icsi_pipette.models.case import Case  # noqa: E402
-from icsi_pipette.trace import Trace  # noqa: E402
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
+from icsi_pipette.results import Trace
 
 CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
 PEERS = ("flexcomp", "elastica")
@@ -151,7 +151,7 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, peers: tup
                      "pyelastica is not installed: pip install pyelastica==1.0.0 (optional)"})
         peers = tuple(p for p in peers if p != "elastica")
     for name in cases:
-        c = case_mod.load(name)
+        c = casefile.load(name)
         for r in runs if runs is not None else plan(quick):
             if r.peer not in peers or (r.only and name not in r.only):
                 continue

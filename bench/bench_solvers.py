@@ -24,8 +24,7 @@ import time
 import warnings
 
 from icsi_pipette.compare import analytic, metrics, numeric
-from icsi_pipette.models import case
-
+from icsi_pipette.models import casefile
 CASES = ("fig4_mercury", "fig5_mercury", "fig6_empty", "fig3_mercury")
 REPEAT = 3
 COARSE = (4, 20)  # (elements, degree)
@@ -58,7 +57,7 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, repeat: in
     warnings.simplefilter("ignore", RuntimeWarning)  # tanh_step: harmless cosh overflow far out
     rows: list[dict] = []
     for name in cases or (CASES[:1] if quick else CASES):
-        c = case.load(name)
+        c = casefile.load(name)
         ref = analytic.trace(c)
         common = {"case": name, "samples": c.samples, "ref_modes": ref.meta.get("modes")}
         cold, tr60 = _best(lambda: analytic.trace(c, count=60), repeat, before=_clear_analytic_caches)

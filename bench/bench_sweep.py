@@ -26,7 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import rollout  # noqa: E402
 
-from icsi_pipette.models import pipette  # noqa: E402
+from icsi_pipette.models import pipette
 from icsi_pipette.sim import run as sim_run  # noqa: E402
 from icsi_pipette.sim import sweep  # noqa: E402
 

@@ -39,8 +39,8 @@ import bench_solvers  # noqa: E402
 import bench_drag  # noqa: E402
 import bench_sweep  # noqa: E402
 from icsi_pipette.compare import analytic  # noqa: E402
-from icsi_pipette.models import case  # noqa: E402
-from icsi_pipette.trace import atomic_write  # noqa: E402
+from icsi_pipette.models import casefile
+from icsi_pipette.io import atomic_write
 
 TARGETS = (0.02, 0.005)
 T_PERIODS = (3, 6, 12, 24)
@@ -222,7 +222,7 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
 
     # Simulated time: same case, same N, output interval kept (samples = 500 periods + 1).
     name, n_fix = "fig5_mercury", 24
-    c0 = case.load(name)
+    c0 = casefile.load(name)
     t_rows = []
     for periods in (T_PERIODS[:3] if quick else T_PERIODS):
         c = c0.replace(periods=float(periods), samples=int(round(500 * periods)) + 1)

@@ -28,9 +28,10 @@ import scipy.linalg as sla
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.models.case import BaseMotion, Case, Groups, planar_only
+from icsi_pipette.models.excitation import BaseMotion
+from icsi_pipette.models.params import Case, Groups, planar_only
 from icsi_pipette.roots import bracketed_roots
-from icsi_pipette.trace import Mode, Trace
+from icsi_pipette.results import Mode, Trace
 
 BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
 MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
@@ -732,12 +733,7 @@ def trace(case: Case, *, station: float = 1.0, count: int | None = None, project
     time_method None picks closed_form for the impulsive decaying sine, else convolution."""
     station = _check_station(station)
     _check_projection(projection)  # before any eigen-solve
-    if case.tilt is not None:  # 3D: two principal planes of this solver, rotated back (w_z_star)
-        if count is not None or projection != "adjoint" or time_method is not None:
-            raise PipetteError("analytic trace of a 3D case: count, projection and time_method are not supported")
-        from icsi_pipette.compare import tilt
-
-        return tilt.trace(case, station=station, method="analytic")
+    planar_only(case, "analytic trace (3D: compare/tilt.py, or sim/solvers.py trace)")
     x = np.array([station])
     ref = station if not (case.groups.tip == "pinned" and station == 1.0) else 0.5
     w, meta = _solve(case, x, count, projection, ref, time_method)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from icsi_pipette.errors import SimulationError
-from icsi_pipette.trace import Trace
+from icsi_pipette.results import Trace
 
 
 def compare(reference: Trace, other: Trace) -> dict[str, float]:

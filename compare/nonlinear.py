@@ -30,8 +30,8 @@ from scipy.integrate import solve_ivp
 
 from icsi_pipette.compare import numeric
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
-from icsi_pipette.models.case import Case
-from icsi_pipette.trace import Trace
+from icsi_pipette.models.params import Case
+from icsi_pipette.results import Trace
 
 # default resolution: fig5 nonlinear tip traces within 0.8e-4 (empty) and 1.5e-4 (mercury) of the
 # peak against 10 x degree 16 at 8 substeps, ~5 s per 3001-sample trace (docs/variants/drag.md)

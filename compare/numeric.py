@@ -44,8 +44,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
-from icsi_pipette.models.case import Case, Groups, Profile, planar_only
-from icsi_pipette.trace import Mode, Trace
+from icsi_pipette.models.params import Case, Groups, Profile, planar_only
+from icsi_pipette.results import Mode, Trace
 
 DEFAULT_ELEMENTS = 6  # with DEFAULT_DEGREE: fig4_mercury tip trace within ~1.2e-5 of the peak (docs/NUMERIC.md)
 DEFAULT_DEGREE = 36
@@ -549,18 +549,9 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
 
 # ------------------------------------------------------------------------------ public
 def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degree: int | None = None) -> Trace:
-    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,); 3D cases add w_z_star;
-    nonlinear drag (Case.drag): compare/nonlinear.py, on its own default resolution."""
-    if case.drag is not None:
-        from icsi_pipette.compare import nonlinear
-
-        return nonlinear.trace(case, station=station, elements=elements, degree=degree)
-    if case.tilt is not None:  # 3D: two principal planes of this solver, rotated back
-        if elements is not None or degree is not None:
-            raise PipetteError("numeric trace of a 3D case: elements and degree are not supported")
-        from icsi_pipette.compare import tilt
-
-        return tilt.trace(case, station=station, method="numeric")
+    """w*(station, t*) on case.time_grid(): t_star, w_star, base_star (S,). The planar, linearly
+    damped beam; sim/solvers.py routes 3D cases to compare/tilt.py and nonlinear drag to
+    compare/nonlinear.py."""
     w, meta = solve(case, np.array([station]), elements=elements, degree=degree)
     t = case.time_grid()
     return Trace(method="numeric", station=float(station), t_star=t, w_star=w[:, 0],
@@ -569,8 +560,4 @@ def trace(case: Case, *, station: float = 1.0, elements: int | None = None, degr
 
 def profiles(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int | None = None) -> np.ndarray:
     """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,) (nonlinear drag: compare/nonlinear.py)."""
-    if case.drag is not None:
-        from icsi_pipette.compare import nonlinear
-
-        return nonlinear.profiles(case, x, elements=elements, degree=degree)
     return solve(case, np.asarray(x, dtype=float), elements=elements, degree=degree)[0]

@@ -25,8 +25,9 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.models.case import Case, Tilt
-from icsi_pipette.trace import Trace
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case, Tilt
+from icsi_pipette.results import Trace
 
 METHODS = ("analytic", "numeric")
 
@@ -178,10 +179,10 @@ def shear_force(case: Case, w_y: np.ndarray, w_z: np.ndarray) -> dict[str, np.nd
 def variant(name: str, *, membrane: dict[str, Any] | None = None, excitation: dict[str, Any] | None = None,
             output: dict[str, Any] | None = None) -> Case:
     """A bundled physical case with tilt keys added to its tables (validated as a case file would be)."""
-    from icsi_pipette.models import case as case_mod
-
-    data = case_mod.read_toml(case_mod.resolve(name))
+    from icsi_pipette.models import casefile
+    from icsi_pipette.models.params import Case, Tilt
+    data = casefile.read_toml(casefile.resolve(name))
     for table, extra in (("membrane", membrane), ("excitation", excitation), ("output", output)):
         if extra:
             data.setdefault(table, {}).update(extra)
-    return case_mod.from_dict(data, where=f"{name} + tilt keys", name=f"{name}_tilt")
+    return casefile.from_dict(data, where=f"{name} + tilt keys", name=f"{name}_tilt")

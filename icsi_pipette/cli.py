@@ -11,26 +11,17 @@ from typing import Any, Callable, Sequence
 
 from icsi_pipette.errors import PipetteError
 
-# method -> "module:function" for `trace` and `modes`; modules load only when used.
-TRACE = {
-    "analytic": "icsi_pipette.compare.analytic:trace",
-    "numeric": "icsi_pipette.compare.numeric:trace",
-    "mujoco": "icsi_pipette.sim.run:trace",
-    "holder": "icsi_pipette.sim.holder:trace",  # MuJoCo on a dynamic holder: needs [holder] (docs/HOLDER.md)
-}
-MODES = {
-    "analytic": "icsi_pipette.compare.analytic:modes",
-    "numeric": "icsi_pipette.compare.numeric:modes",
-    "mujoco": "icsi_pipette.sim.run:modes",
-}
+# the registries' keys (sim/solvers.py, studies/__init__.py); the modules load only when a command runs
+TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
+MODE_METHODS = ("analytic", "numeric", "mujoco")
 # variant -> "module:function" for `study` (docs/VARIANTS.md): run(out_dir, quick=False) -> summary dict
 STUDIES = {
-    "partial-fill": "icsi_pipette.compare.study_profile:partial_fill",
-    "taper": "icsi_pipette.compare.study_profile:taper",
-    "nonlinear-drag": "icsi_pipette.compare.study_drag:run",
-    "tilt": "icsi_pipette.compare.study_tilt:run",
+    "partial-fill": "icsi_pipette.studies.profile:partial_fill",
+    "taper": "icsi_pipette.studies.profile:taper",
+    "nonlinear-drag": "icsi_pipette.studies.drag:run",
+    "tilt": "icsi_pipette.studies.tilt:run",
 }
-# the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep)
+# the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep; sim/sweep.py's)
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -41,9 +32,8 @@ def load_target(target: str) -> Callable[..., Any]:
 
 
 def _case(spec: str):
-    from icsi_pipette.models import case
-
-    return case.load(spec)
+    from icsi_pipette.models import casefile
+    return casefile.load(spec)
 
 
 def _station(text: str) -> float:
@@ -77,9 +67,8 @@ def _positive_float(text: str) -> float:
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
-    from icsi_pipette.models import case
-
-    for name in case.bundled_cases():
+    from icsi_pipette.models import casefile
+    for name in casefile.bundled_cases():
         print(name)
     return 0
 
@@ -100,8 +89,10 @@ def cmd_groups(args: argparse.Namespace) -> int:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
+    from icsi_pipette.sim import solvers
+
     c = _case(args.case)
-    modes = load_target(MODES[args.method])(c, count=args.count)
+    modes = solvers.modes(c, args.method, count=args.count)
     print(json.dumps({"case": c.name, "method": args.method, "modes": [m.as_dict() for m in modes]}, indent=2))
     return 0
 
@@ -110,12 +101,14 @@ def cmd_trace(args: argparse.Namespace) -> int:
     import numpy as np
 
     from icsi_pipette.errors import SimulationError
-    from icsi_pipette.trace import write_columns
+    from icsi_pipette.io import write_columns
+    from icsi_pipette.models import units
+    from icsi_pipette.sim import solvers
 
     c = _case(args.case)
-    tr = load_target(TRACE[args.method])(c, station=args.station)
+    tr = solvers.trace(c, args.method, station=args.station)
     meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
-    cols = tr.columns(c)
+    cols = tr.columns(units.si_scale(c))
     bad = [k for k, v in cols.items() if not np.all(np.isfinite(v))]
     if bad:  # a NaN written to the CSV would look like a result
         raise SimulationError(f"{c.name}: --method {args.method} gave non-finite {bad[0]} values "
@@ -144,19 +137,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     from icsi_pipette.models import pipette
+    from icsi_pipette.sim import chain_design
 
     c = _case(args.case)
-    pipette.export_mjcf(c, args.out, segments=args.segments)
+    des = chain_design.design_3d(c, segments=args.segments) if c.tilt is not None else \
+        chain_design.design(c, segments=args.segments)
+    pipette.export_mjcf(c, des, args.out)
     print(json.dumps({"case": c.name, "out": args.out, "units": "L, 1/f0, rhoA L (models/units.py)"}, indent=2))
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from icsi_pipette.sim import compare
+    from icsi_pipette.renders import trace_plot
+    from icsi_pipette.sim import comparison
 
     c = _case(args.case)
-    print(json.dumps(compare.compare_case(c, station=args.station, segments=args.segments, out=args.out),
-                     indent=2, default=float))
+    comp = comparison.compare_case(c, station=args.station, segments=args.segments)
+    report = dict(comp.report)
+    if args.out is not None:
+        trace_plot.overlay(comp.reference, list(comp.traces.values()), args.out, title=comp.title)
+        report["plot"] = str(args.out)
+    print(json.dumps(report, indent=2, default=float))
     return 0
 
 
@@ -176,14 +177,14 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from icsi_pipette.compare import figures
+    from icsi_pipette.studies import paper_figures
 
-    print(json.dumps(figures.write_all(args.out, mujoco=not args.no_mujoco, only=args.only), indent=2, default=str))
+    print(json.dumps(paper_figures.write_all(args.out, mujoco=not args.no_mujoco, only=args.only), indent=2, default=str))
     return 0
 
 
 def cmd_holder_study(args: argparse.Namespace) -> int:
-    from icsi_pipette.compare import holder_study
+    from icsi_pipette.studies import holder as holder_study
 
     print(json.dumps(holder_study.write(args.out, summary_path=args.summary), indent=2, default=float))
     return 0
@@ -211,13 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("modes", help="print the first natural frequencies as JSON")
     s.add_argument("case")
-    s.add_argument("--method", choices=sorted(MODES), default="analytic")
+    s.add_argument("--method", choices=MODE_METHODS, default="analytic")
     s.add_argument("--count", type=_positive_int, default=10)
     s.set_defaults(func=cmd_modes)
 
     s = sub.add_parser("trace", help="write the lateral deflection at a station to CSV")
     s.add_argument("case")
-    s.add_argument("--method", choices=sorted(TRACE), default="analytic")
+    s.add_argument("--method", choices=TRACE_METHODS, default="analytic")
     s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
     s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns)")
     s.set_defaults(func=cmd_trace)

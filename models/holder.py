@@ -31,7 +31,8 @@ from scipy.special import erf
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import pipette
-from icsi_pipette.models.case import Case, Holder, Pulse
+from icsi_pipette.models.chain import Design
+from icsi_pipette.models.params import Case, Holder, Pulse
 
 GAUSS_SIGMAS = 4.0  # a gaussian pulse of width w: sigma = w / (2 x 4), truncated at +-4 sigma (edge 3e-4 of peak)
 
@@ -215,8 +216,9 @@ def apply(case: Case, spec: mujoco.MjSpec, *, amplitude: float, kinematic_scale:
     return spec, des
 
 
-def build_spec(case: Case, *, design: pipette.Design | None = None, amplitude: float,
-               kinematic_scale: float = 1.0) -> tuple[mujoco.MjSpec, HolderDesign]:
-    """pipette.build_spec(case) with the holder dynamics applied (see `apply`)."""
-    spec = pipette.build_spec(case, design=design, native=False)  # apply() reads the holder's box drag
-    return apply(case, spec, amplitude=amplitude, kinematic_scale=kinematic_scale)
+def build(case: Case, design: Design, *, amplitude: float, kinematic_scale: float = 1.0
+          ) -> tuple[mujoco.MjSpec, HolderDesign]:
+    """models/pipette.py's `build(case, design)` with the holder dynamics applied (see `apply`);
+    load it with the inertia-box drag (sim/physics.py load(..., native=False)): `apply` reads the
+    holder's box drag."""
+    return apply(case, pipette.build(case, design), amplitude=amplitude, kinematic_scale=kinematic_scale)

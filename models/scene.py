@@ -27,11 +27,10 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.models.case import Case, planar_only
+from icsi_pipette.models.params import Case, planar_only
 
 SCENE_XML = pathlib.Path(__file__).with_name("scene.xml")
 PREFIX = "pipette/"
-CAMERAS = ("microscope", "tip", "oblique")
 
 # Nominal geometry used for the display of group-only cases [m]: the model's own (models/units.py).
 NOMINAL = {"length": units.NOMINAL_LENGTH, "outer_diameter": units.NOMINAL_OUTER_DIAMETER,
@@ -176,18 +175,15 @@ def _frame_of(spec: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return root, axis, lateral / np.linalg.norm(lateral), length
 
 
-def build_scene_spec(case: Case, *, pipette: mujoco.MjSpec | None = None, width: int = 1280, height: int = 720,
+def build_scene_spec(case: Case, pipette: mujoco.MjSpec, *, width: int = 1280, height: int = 720,
                      depth: float | None = None) -> tuple[mujoco.MjSpec, dict]:
     """The scene spec with the pipette attached, and facts the renderer needs.
 
-    pipette: the pipette model spec (default: models.pipette.build_spec(case)). depth: indentation
-    depth / oocyte diameter for contact cases (default 0.65, Fig. 6); ignored for a free tip.
+    pipette: the pipette model spec (models/pipette.py `build`; its inertia-box drag: no plugin to
+    activate in the scene). depth: indentation depth / oocyte diameter for contact cases (default
+    0.65, Fig. 6); ignored for a free tip.
     """
     planar_only(case, "render scene")
-    if pipette is None:
-        from icsi_pipette.models import pipette as pipette_model
-
-        pipette = pipette_model.build_spec(case, native=False)  # attached: no plugin to activate
     root, axis, lateral, length = _frame_of(pipette)
     if abs(length - 1.0) > 0.02:
         raise SceneError(f"pipette model: tip length {length:g} model units; the scene expects the L unit system (1)")
@@ -267,10 +263,10 @@ def _add_mesh(spec: mujoco.MjSpec, name: str, xs: np.ndarray, rs: np.ndarray, *,
                                       density=0, **extra)
 
 
-def build_scene(case: Case, *, pipette: mujoco.MjSpec | None = None, width: int = 1280, height: int = 720,
+def build_scene(case: Case, pipette: mujoco.MjSpec, *, width: int = 1280, height: int = 720,
                 depth: float | None = None) -> Scene:
     """Compile the viewing scene for CASE (see build_scene_spec), with the shoulder on the holder."""
-    spec, info = build_scene_spec(case, pipette=pipette, width=width, height=height, depth=depth)
+    spec, info = build_scene_spec(case, pipette, width=width, height=height, depth=depth)
     # the shoulder rides on the holder body: place it from the compiled pose at qpos0
     m = spec.copy().compile()
     d = mujoco.MjData(m)

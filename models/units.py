@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models.case import Case, Groups, Physical
+from icsi_pipette.models.params import Case, Groups, Physical
 
 # The paper's geometry, section III.A [m]: used for radii and amplitude of group-only cases.
 NOMINAL_LENGTH = 1.1e-3
@@ -119,6 +119,11 @@ def _si(case: Case) -> Physical:
         raise PipetteError(f"{case.name}: a group-only case ([scaled]) has no SI values "
                            "(accepted: a physical case for seconds, metres, newtons)")
     return case.physical
+
+
+def si_scale(case: Case) -> tuple[float, float] | None:
+    """(f0 [Hz], a0 [m]) of a physical case (what Trace.columns converts with), None for a scaled one."""
+    return None if case.physical is None else (case.physical.frequency, case.physical.amplitude)
 
 
 def seconds(case: Case, t_star):

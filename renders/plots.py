@@ -24,7 +24,7 @@ def _fill(name: str) -> str:
 
 
 def _save(fig, folder: pathlib.Path, name: str) -> pathlib.Path:
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     path = folder / f"{name}.png"
     fig.tight_layout()

@@ -15,7 +15,7 @@ import dataclasses
 import os
 import pathlib
 import time
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> None:
     """MP4 (H.264 through imageio-ffmpeg's bundled ffmpeg) or GIF, by suffix; atomic."""
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     path = pathlib.Path(path)
     suffix = path.suffix.lower()
@@ -184,34 +184,25 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> N
                                                    duration=ms, loop=0, optimize=False))
 
 
-def read_frame_count(path: str | os.PathLike) -> int:
-    import imageio_ffmpeg
-    import mediapy
-
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    return len(mediapy.read_video(str(path)))
-
-
-HistorySource = Callable[..., History]
-
-
-def default_history(case, t_star: np.ndarray) -> History:
-    """The simulated joint history at t_star, from sim/ (see renders.source)."""
-    from icsi_pipette.renders import source
-
-    return source.joint_history(case, t_star)
-
-
 def film(case, settings: Settings, *, pipette=None, history: History | None = None, title: str | None = None,
          max_frames: int | None = None) -> tuple[np.ndarray, dict]:
-    """Frames of one case and timing facts. Needs the back-end already selected in this process."""
+    """Frames of one case and timing facts. Needs the back-end already selected in this process.
+
+    history: joint values at the frame times (default: simulated, renders/source.py) for the
+    pipette spec `pipette` (required with a history; default: the simulated one)."""
     from icsi_pipette.models import scene as scenes
+    from icsi_pipette.renders import source
 
     t0 = time.perf_counter()
     t_star = frame_times(case, settings, max_frames=max_frames)
-    hist = history if history is not None else default_history(case, t_star)
+    if history is None:
+        history, simulated = source.joint_history(case, t_star)
+        pipette = simulated if pipette is None else pipette
+    elif pipette is None:
+        raise RenderError("film: a given history needs the pipette spec it belongs to")
+    hist = history
     t1 = time.perf_counter()
-    sc = scenes.build_scene(case, pipette=pipette, width=settings.width, height=settings.height)
+    sc = scenes.build_scene(case, pipette, width=settings.width, height=settings.height)
     frames = render_frames(sc, hist, t_star, camera=settings.camera, width=settings.width,
                            height=settings.height, magnify=settings.magnify, title=title or case.name,
                            f0=forcing_frequency(case))
@@ -236,12 +227,11 @@ def render(cases: list[str], out: str | os.PathLike, settings: Settings = Settin
     Selects the back-end; if mujoco is already imported here with another one, re-runs the
     command in a fresh interpreter (a process cannot switch GL back-ends).
     """
-    from icsi_pipette.models import case as cases_mod
-
+    from icsi_pipette.models import casefile
     settings.check(out)
     if not 1 <= len(cases) <= 2:
         raise RenderError("render: give one case, or two with --side-by-side")
-    loaded = [cases_mod.load(c) for c in cases]  # fail early on a bad case name
+    loaded = [casefile.load(c) for c in cases]  # fail early on a bad case name
     if not backends.select(settings.backend):
         t0 = time.perf_counter()
         backends.run_in_subprocess(settings.backend, _argv(list(cases), out, settings))

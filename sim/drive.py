@@ -19,7 +19,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from icsi_pipette.models.case import BaseMotion
+from icsi_pipette.models.excitation import BaseMotion
 
 
 def drive_parameters(model: mujoco.MjModel) -> tuple[float, float]:

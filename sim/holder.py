@@ -14,17 +14,15 @@ from typing import Sequence
 
 import mujoco
 import numpy as np
-from mujoco import rollout
 
 from icsi_pipette.errors import PipetteError, SimulationError
-from icsi_pipette.models import holder as holder_mod
-from icsi_pipette.models import pipette, units
-from icsi_pipette.models import case as case_mod
-from icsi_pipette.models.case import Case, Holder, Pulse
-from icsi_pipette.sim import run as run_mod
-from icsi_pipette.trace import Trace
+from icsi_pipette.models import holder, units
+from icsi_pipette.models.chain import chain_matrices
+from icsi_pipette.models.params import Case, HOLDER_COUPLING, HOLDER_MASS_RATIO, Holder, PULSE_REPETITION_HZ, Pulse, planar_only
+from icsi_pipette.sim import chain_design
+from icsi_pipette.sim import physics, rollout, run
+from icsi_pipette.results import Trace
 
-CHUNK = 20_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,7 +36,7 @@ class HolderRun:
     w_star: np.ndarray
     base_star: np.ndarray
     holder_velocity: np.ndarray
-    design: holder_mod.HolderDesign
+    design: holder.HolderDesign
     meta: dict
 
 
@@ -47,51 +45,31 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
 
     linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's."""
-    case_mod.planar_only(case, "holder")
+    planar_only(case, "holder")
     t_wall = time.perf_counter()
     _require_uniform(case)
-    if linear is None:
-        linear = pipette.KINEMATICS[case.mujoco.fidelity] == "linear"
-    stations = np.asarray(stations, dtype=float)
-    if np.any((stations < 0) | (stations > 1)):
-        raise SimulationError(f"stations {stations}: must be in [0, 1] (x* = x / L)")
-    des_p = pipette.design(case, segments=segments)
+    linear, stations = run.kinematics_linear(case, linear), run.check_stations(stations)
+    des_p = chain_design.design(case, segments=segments)
     amp = units.units(case, linear=linear).amplitude
     scale = units.LINEAR_SCALE if linear else 1.0
-    spec, des = holder_mod.build_spec(case, design=des_p, amplitude=amp, kinematic_scale=scale)
-    model = spec.compile()
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
-    dt = float(model.opt.timestep)
+    spec, des = holder.build(case, des_p, amplitude=amp, kinematic_scale=scale)
+    ph = physics.load(case, des_p, spec=spec, native=False)  # holder.apply cancels the holder's box drag
+    ph.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    dt = ph.timestep
     t_out = case.time_grid()
     steps = int(math.ceil(t_out[-1] / dt - 1e-9))
-    stride = int(round(pipette.output_interval(case) / dt))
-    if abs(pipette.output_interval(case) / dt - stride) > 1e-6:
+    stride = int(round(chain_design.output_interval(case) / dt))
+    if abs(chain_design.output_interval(case) / dt - stride) > 1e-6:
         raise SimulationError(f"{case.name}: mujoco.timestep_star {dt:g} must divide the output interval for the holder run")
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    sspec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty(mujoco.mj_stateSize(model, sspec))
-    mujoco.mj_getState(model, data, state, sspec)
-    i_drive = model.actuator("drive").id
-    qb = 1 + int(model.joint("base_slide").qposadr[0])
-    vb = 1 + model.nq + int(model.joint("base_slide").dofadr[0])
-    kept = [state.copy()]
-    done = 0
-    while done < steps:
-        k = min(CHUNK, steps - done)
-        ctrl = np.zeros((k, model.nu))
-        ctrl[:, i_drive] = holder_mod.lateral_controls(case, des, steps=k, start=done)
-        states, _ = rollout.rollout(model, data, state, ctrl[None], nstep=k)
-        states = states[0]
-        if not np.all(np.isfinite(states)):
-            raise SimulationError(f"{case.name}: NaN/Inf in the holder run after step {done} (dt = {dt:g})")
-        run_mod.check_warnings(data, f"in {case.name} (holder) between t* = {done * dt:.4g} and {(done + k) * dt:.4g}")
-        n_idx = done + 1 + np.arange(k)
-        kept.extend(states[n_idx % stride == 0])
-        state = states[-1].copy()
-        done += k
-    kept = np.asarray(kept)[: len(t_out)]
-    w = run_mod.lateral(kept, model, stations)
+    i_drive = ph.actuator_id("drive")
+
+    def controls(start: int, k: int) -> np.ndarray:
+        ctrl = np.zeros((k, ph.model.ptr.nu))
+        ctrl[:, i_drive] = holder.lateral_controls(case, des, steps=k, start=start)
+        return ctrl
+
+    kept = rollout.run(ph, controls, steps, label=f"{case.name} (holder)", stride=stride).states[: len(t_out)]
+    w = ph.lateral(kept, stations)
     meta = {"segments": des_p.segments, "timestep_star": dt, "steps": steps, "calibration": des_p.calibration.source,
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "mass_ratio": des.mass, "holder_frequency_star": des.omega / (2 * math.pi), "holder_decay_star": des.decay,
@@ -105,8 +83,8 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         meta["peak_axial_force_n"] = des.peak_force / scale * f_unit if case.pulse.width_star else None
         meta["axial_impulse_ns"] = des.impulse / des.coupling / scale * f_unit / p.frequency
         meta["holder_mass_kg"] = des.mass * p.mass_per_length * p.length
-    return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=kept[:, qb] / amp,
-                     holder_velocity=kept[:, vb] / amp, design=des, meta=meta)
+    return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
+                     holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
 
 
 def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None) -> Trace:
@@ -124,9 +102,9 @@ def with_holder(case: Case, *, mass_ratio: float | None = None, shape: str | Non
     a0 (the paper's shoulder exactly, for a rigid holder); keyword arguments override single fields.
     A new width drops a given peak force in favour of the target amplitude a0."""
     f0 = case.physical.frequency if case.physical is not None else units.NOMINAL_FREQUENCY
-    h = case.holder or Holder(mass_ratio=case_mod.HOLDER_MASS_RATIO, frequency_star=1.0,
-                              decay_star=case.groups.eta, coupling=case_mod.HOLDER_COUPLING)
-    p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=case_mod.PULSE_REPETITION_HZ / f0,
+    h = case.holder or Holder(mass_ratio=HOLDER_MASS_RATIO, frequency_star=1.0,
+                              decay_star=case.groups.eta, coupling=HOLDER_COUPLING)
+    p = case.pulse or Pulse(shape="rectangular", width_star=0.0, repetition_star=PULSE_REPETITION_HZ / f0,
                             amplitude_star=1.0)
     h = dataclasses.replace(h, **{k: v for k, v in (("mass_ratio", mass_ratio), ("frequency_star", frequency_star),
                                                      ("decay_star", decay_star)) if v is not None})
@@ -171,7 +149,7 @@ def mass_ratio_study(case: Case, ratios: Sequence[float], *, segments: int | Non
     from icsi_pipette.compare import analytic, metrics
 
     ref = analytic.trace(case)
-    pres = run_mod.trace(case, segments=segments, linear=linear)
+    pres = run.trace(case, segments=segments, linear=linear)
     ideal = case.base(case.time_grid())
     rows = []
     for mu in ratios:
@@ -213,15 +191,15 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
     base = with_holder(case, mass_ratio=mass_ratio)
     h = base.holder
     s = complex(-h.decay_star, 2 * math.pi * h.frequency_star)
-    dt = pipette.design(base, segments=segments).timestep
+    dt = chain_design.design(base, segments=segments).timestep
     scale = units.LINEAR_SCALE
     # the ideal impulse's lateral impulse (model units, linear kinematics)
-    j_lat = holder_mod.holder_design(with_holder(base, width_star=0.0), timestep=dt,
+    j_lat = holder.holder_design(with_holder(base, width_star=0.0), timestep=dt,
                                      amplitude=units.units(base, linear=True).amplitude, kinematic_scale=scale).impulse
     for shape in shapes:
         for w in widths:
             c = with_holder(base, shape=shape, width_star=float(w))
-            unit_j = holder_mod.shape_impulse(c.pulse)
+            unit_j = holder.shape_impulse(c.pulse)
             if w:  # the peak force carrying j_lat (holder_design multiplies a given force by the kinematic scale)
                 c = c.replace(pulse=dataclasses.replace(c.pulse, amplitude_star=None,
                                                         peak_force_star=j_lat / (h.coupling * unit_j) / scale))
@@ -230,7 +208,7 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
             # post-pulse motion Im(C e^{s t}) with C = A e^{eps t0 - i w t0}; the ideal impulse has C = 1
             om = 2 * math.pi * fit["frequency"]
             c_fit = fit["amplitude"] * math.exp(fit["decay"] * fit["t0"]) * np.exp(-1j * om * fit["t0"])
-            f = holder_mod.spectral_factor(c.pulse, s)
+            f = holder.spectral_factor(c.pulse, s)
             rows.append({"shape": shape, "width_star": float(w), "width_periods": float(w) * h.frequency_star,
                          "gain": float(abs(c_fit)), "phase": float(np.angle(c_fit)),
                          "predicted_gain": float(abs(f)), "predicted_phase": float(np.angle(f)),
@@ -248,12 +226,12 @@ def _require_uniform(case: Case) -> None:
 
 def apparent_mass(case: Case, s: complex, *, segments: int | None = None) -> complex:
     """The pipette's apparent mass at the clamp, m_app(s) = m - sigma b^T (K + sigma M)^{-1} b, from the
-    linearised chain (pipette.chain_matrices), sigma = s^2 + kappa s (the drag is mass-proportional on
+    linearised chain (models/chain.py chain_matrices), sigma = s^2 + kappa s (the drag is mass-proportional on
     absolute velocity); b = d(lateral momentum)/d(hinge rates). Model units (rhoA L = 1)."""
     _require_uniform(case)
-    des = pipette.design(case, segments=segments)
+    des = chain_design.design(case, segments=segments)
     cal, g = des.calibration, case.groups
-    mass, stiff, _ = pipette.chain_matrices(cal, g)
+    mass, stiff, _ = chain_matrices(cal, g)
     n = len(cal.length)
     a = np.tril(np.broadcast_to(cal.length, (n, n)), -1) + np.diag(cal.com)
     b = np.tril(np.ones((n, n))).T @ (a.T @ cal.mass)

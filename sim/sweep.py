@@ -32,6 +32,7 @@ import copy
 import csv
 import dataclasses
 import hashlib
+import importlib
 import inspect
 import itertools
 import json
@@ -44,12 +45,13 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
-from icsi_pipette import cli
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import case as case_mod
+from icsi_pipette.models import casefile
+from icsi_pipette.models.casefile import _Table
+from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.models import units
-from icsi_pipette.models.case import Case, _Table
-from icsi_pipette.trace import Trace, atomic_write
+from icsi_pipette.results import Trace
+from icsi_pipette.io import atomic_write
 
 MODES = ("product", "zip")
 SPACINGS = ("linear", "log")
@@ -59,9 +61,8 @@ AXIS_KEYS = ("values", "start", "stop", "num", "spacing", "group")
 ROW_VERSION = 1  # part of every point's key: bump when a row's meaning changes
 MAX_POINTS = 100_000
 
-# method name -> "module:function": the cli's registry, restricted to the three solvers that sweeps
-# have offered (not "holder"); a sweep may also give "module:function".
-TRACE = {k: v for k, v in cli.TRACE.items() if k in ("analytic", "numeric", "mujoco")}
+# the registry's methods a sweep offers (sim/solvers.py; not "holder"); a sweep may also give "module:function"
+TRACE = ("analytic", "numeric", "mujoco")
 # scalar meta entries copied into the row when a method reports them: (row suffix, meta keys)
 META_COLUMNS = (("segments", ("segments", "N")), ("dt_star", ("timestep_star", "dt_star")),
                 ("tracking_error", ("tracking_error",)))
@@ -149,13 +150,13 @@ class Sweep:
 
 
 def bundled_sweeps() -> list[str]:
-    return case_mod.bundled_cases("sweeps")
+    return casefile.bundled_cases("sweeps")
 
 
 def load(spec: str | os.PathLike) -> Sweep:
     """Read and validate a sweep file (path or bundled name), every point included."""
-    path = case_mod.resolve(spec, "sweeps", "sweep")
-    return from_dict(case_mod.read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
+    path = casefile.resolve(spec, "sweeps", "sweep")
+    return from_dict(casefile.read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
 
 
 def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "sweep",
@@ -189,7 +190,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
         raise CaseError(f"{where}: [vary]: {n_points} points (accepted: <= {MAX_POINTS})")
 
     try:
-        base_data = case_mod.read_toml(base)
+        base_data = casefile.read_toml(base)
     except CaseError as e:
         raise CaseError(f"{where}: sweep.base: {' '.join(str(e).split())}") from None
     base_data.pop("case", None)  # name and description do not change a result
@@ -208,7 +209,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
         label = ", ".join(f"{k}={_fmt(v)}" for k, v in values.items())
         key = point_key(point_data, values, methods, station, base.parent)
         try:
-            c = case_mod.from_dict(point_data, where=f"{where} point {index} ({label})",
+            c = casefile.from_dict(point_data, where=f"{where} point {index} ({label})",
                                    name=f"{name}_{index:04d}", base_dir=base.parent)
             points.append(Point(index, values, key, c))
         except CaseError as e:
@@ -223,10 +224,10 @@ def _resolve_base(spec: str, base_dir: pathlib.Path | None, where: str) -> pathl
     if base_dir is not None and (base_dir / spec).is_file():
         return base_dir / spec
     try:
-        return case_mod.resolve(spec)
+        return casefile.resolve(spec)
     except CaseError:
         raise CaseError(f"{where}: sweep.base: {spec!r} is no case file or bundled case "
-                        f"(bundled: {', '.join(case_mod.bundled_cases())})") from None
+                        f"(bundled: {', '.join(casefile.bundled_cases())})") from None
 
 
 def _methods(s: _Table, where: str) -> tuple[str, ...]:
@@ -394,14 +395,14 @@ def method_label(method: str) -> str:
 
 
 # ---------------------------------------------------------------------------- one point
-def _analytic_solves(c: Case) -> bool:
-    from icsi_pipette.compare import analytic
-
-    return analytic.solves(c)
-
-
 def _solver(method: str) -> Callable[..., Trace]:
-    return cli.load_target(TRACE.get(method, method))
+    """solver(case, station=, progress=) -> Trace: a registry method (sim/solvers.py) or "module:function"."""
+    if method in TRACE:
+        from icsi_pipette.sim import solvers
+
+        return lambda c, *, station, progress: solvers.trace(c, method, station=station, progress=progress)
+    module, name = method.split(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def _one_line(e: BaseException) -> str:
@@ -428,11 +429,13 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
             row["F_forcing_N"] = float(units.spring_force(c, np.max(np.abs(c.base(c.time_grid())))))
     traces: dict[str, Trace] = {}
     errors = []
+    from icsi_pipette.sim import solvers
+
     for m in methods:
         lab = method_label(m)
         t0 = time.perf_counter()
         try:
-            if m == "analytic" and not _analytic_solves(c):  # the FEM stands in (analytic refuses)
+            if m == "analytic" and solvers.reference_method(c) == "numeric":  # the FEM stands in (analytic refuses)
                 row["analytic_solved_by"] = "numeric"
                 solver = _solver("numeric")
             else:
@@ -526,7 +529,8 @@ def _processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None)
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-_THREAD_VARS = cli.BLAS_THREAD_VARS
+# the BLAS/OpenMP thread-count variables: one thread per worker process (rows must not depend on the executor)
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _dask(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
@@ -610,15 +614,15 @@ def run(sweep: Sweep, *, out_dir: str | os.PathLike, workers: int = 1, scheduler
 
 def cost_estimate(task: dict[str, Any]) -> float:
     """A point's relative cost, for ordering only (longest first keeps both workers busy to the end):
-    the MuJoCo chain's steps x N^2 (the automatic N and dt of pipette.design, from the plain chain),
+    the MuJoCo chain's steps x N^2 (the automatic N and dt of sim/chain_design.py, from the plain chain),
     else the number of output samples. Never raises (0 when the estimate itself fails)."""
     c: Case = task["case"]
     try:
         if any(m == "mujoco" for m in task["methods"]) and c.tilt is None:
-            from icsi_pipette.models import pipette
+            from icsi_pipette.sim import chain_design
 
-            n = pipette.segments_for(c)
-            return float(c.time_grid()[-1] / pipette.timestep_for(c, n) * n * n)
+            n = chain_design.segments_for(c)
+            return float(c.time_grid()[-1] / chain_design.timestep_for(c, n) * n * n)
         return float(c.samples)
     except Exception:  # an invalid point fails in evaluate, with its message
         return 0.0
@@ -642,7 +646,7 @@ class _Job:
 def _prepare(sweep: Sweep, out_dir: str | os.PathLike, retry_failed: bool) -> _Job:
     for pt in sweep.points:  # rows carry in-plane peaks and shear only
         if pt.case is not None:
-            case_mod.planar_only(pt.case, f"sweep {sweep.name}")
+            planar_only(pt.case, f"sweep {sweep.name}")
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     journal = out / f"{sweep.name}.journal.jsonl"
@@ -677,7 +681,7 @@ def _finish(job: _Job, plot: bool, wall_s: float, executor: str) -> Result:
     made_plot = None
     if plot and any(r.get("status") == "ok" for r in ordered):
         try:
-            from icsi_pipette.sim import sweep_plot
+            from icsi_pipette.renders import sweep_plot
 
             sweep_plot.plot(job.sweep, ordered, job.png)
             made_plot = job.png

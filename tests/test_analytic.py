@@ -11,8 +11,8 @@ from scipy.optimize import brentq
 
 from icsi_pipette.compare import analytic as an
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models import case
-from icsi_pipette.models.case import Groups
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case, Groups
 
 
 def _groups(**kw) -> Groups:
@@ -20,13 +20,13 @@ def _groups(**kw) -> Groups:
     return Groups(**(base | kw))
 
 
-def _scaled(periods=6.0, samples=3001, excitation=None, **groups) -> case.Case:
+def _scaled(periods=6.0, samples=3001, excitation=None, **groups) -> Case:
     g = {"lambda": 1.0, "zeta": 0.0, "kappa": 0.0, "eta": 0.0, "tip": "free"}
     g |= {("lambda" if k == "lam" else k): v for k, v in groups.items()}
     data = {"scaled": g, "output": {"periods": periods, "samples": samples}}
     if excitation:
         data["excitation"] = excitation
-    return case.from_dict(data)
+    return casefile.from_dict(data)
 
 
 K_FREE = cantilever_wavenumbers(60)
@@ -55,12 +55,12 @@ def test_spring_tip_limits_approach_free_and_pinned():
 @pytest.mark.parametrize("fill, expected", [("empty", (8.155, 51.11, 143.1)), ("mercury", (2.410, 15.11, 42.30))])
 def test_paper_fig5_frequencies(fill, expected):
     # the notes print 4 significant digits: 1e-3 relative
-    omega = [m.omega for m in an.modes(case.load(f"fig5_{fill}_scaled"), count=3)]
+    omega = [m.omega for m in an.modes(casefile.load(f"fig5_{fill}_scaled"), count=3)]
     assert omega == pytest.approx(expected, rel=1e-3)
 
 
 def test_damping_ratio_and_states():
-    ms = an.modes(case.load("fig5_empty_scaled"), count=3)
+    ms = an.modes(casefile.load("fig5_empty_scaled"), count=3)
     assert [m.state for m in ms] == ["overdamped", "underdamped", "underdamped"]  # paper, Fig. 5 caption
     assert ms[0].damping_ratio == pytest.approx(64.4 / (2 * ms[0].omega), rel=1e-14)
 
@@ -187,7 +187,7 @@ def test_critical_damping_is_continuous():
 # ------------------------------------------------------------------------------ time paths
 @pytest.mark.parametrize("name", ["fig5_mercury_scaled", "fig6_empty_scaled"])
 def test_convolution_path_matches_closed_form(name):
-    c = case.load(name)
+    c = casefile.load(name)
     a = an.trace(c, count=60)
     b = an.trace(c, count=60, time_method="convolution")
     peak = np.max(np.abs(a.w_star))
@@ -196,7 +196,7 @@ def test_convolution_path_matches_closed_form(name):
 
 
 def test_truncation_estimate_bounds_the_error():
-    c = case.load("fig5_mercury_scaled")
+    c = casefile.load("fig5_mercury_scaled")
     tr, ref = an.trace(c), an.trace(c, count=400)
     assert tr.meta["truncation_error"] < 1e-4 and tr.meta["modes"] >= 60
     err = np.max(np.abs(tr.w_star - ref.w_star)) / np.max(np.abs(ref.w_star))
@@ -232,7 +232,7 @@ def test_spectrum_and_first_mode_amplitude():
     s = an.step_spectrum(_groups(lam=5.38), count=5)
     # clamped-free participation of mode 1 at the tip: X_1(1) int X_1 / int X_1^2 = 1.5660
     assert s["amplitude"][0] == pytest.approx(1.5660, abs=1e-4)
-    sp = an.spectrum(case.load("fig4_empty_scaled"), count=5)
+    sp = an.spectrum(casefile.load("fig4_empty_scaled"), count=5)
     # free tip, no axial load: omega_n / omega_1 = (k_n / k_1)^2 (independent roots, ~1e-14)
     assert sp["ratio"] == pytest.approx((K_FREE[:5] / K_FREE[0]) ** 2, rel=1e-9)
     assert np.all(np.diff(sp["omega"]) > 0)
@@ -240,22 +240,22 @@ def test_spectrum_and_first_mode_amplitude():
 
 
 def test_shear_force_units_and_errors():
-    sc = an.shear_force(case.load("fig6_empty_scaled"))
+    sc = an.shear_force(casefile.load("fig6_empty_scaled"))
     assert sc["unit"] == "k_L a0"
-    ph = an.shear_force(case.load("fig6_empty"))
-    p = case.load("fig6_empty").physical
+    ph = an.shear_force(casefile.load("fig6_empty"))
+    p = casefile.load("fig6_empty").physical
     assert ph["unit"] == "N"
-    tr = an.trace(case.load("fig6_empty"))
+    tr = an.trace(casefile.load("fig6_empty"))
     # F_s = k_L a0 w*(1, t) (paper); forces ~1e-6 N, so 1e-18 N is round-off
     assert np.allclose(ph["force"], p.stiffness * p.amplitude * tr.w_star, rtol=0, atol=1e-18)
     with pytest.raises(PipetteError, match="tip = free"):
-        an.shear_force(case.load("fig5_empty_scaled"))
+        an.shear_force(casefile.load("fig5_empty_scaled"))
 
 
 @pytest.mark.parametrize("station", [-0.1, 1.5, float("nan")])
 def test_bad_station(station):
     with pytest.raises(PipetteError, match="station"):
-        an.trace(case.load("fig5_empty_scaled"), station=station)
+        an.trace(casefile.load("fig5_empty_scaled"), station=station)
 
 
 @pytest.mark.parametrize("field", ["zeta", "kappa", "phi"])

@@ -10,8 +10,7 @@ import pytest
 
 from icsi_pipette import cli
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models import case
-
+from icsi_pipette.models import casefile
 # Values checked in ../shared/PHYSICS-NOTES.md, printed there to 4 significant digits (kappa to
 # 4 with the paper's rounded A = 2.827e-11): a relative tolerance of 5e-4 covers that rounding.
 NOTES = {
@@ -22,23 +21,23 @@ NOTES = {
 
 @pytest.mark.parametrize("fill", ["empty", "mercury"])
 def test_paper_groups_match_notes(fill):
-    g5 = case.load(f"fig5_{fill}").groups
-    g6 = case.load(f"fig6_{fill}").groups
+    g5 = casefile.load(f"fig5_{fill}").groups
+    g6 = casefile.load(f"fig6_{fill}").groups
     for key in ("lam", "kappa", "eta"):
         assert getattr(g5, key) == pytest.approx(NOTES[fill][key], rel=5e-4)
     assert g6.phi == pytest.approx(NOTES[fill]["phi"], rel=5e-4)
-    assert case.load(f"fig4_{fill}").groups.kappa == 0.0
+    assert casefile.load(f"fig4_{fill}").groups.kappa == 0.0
 
 
 def test_fig6_axial_force_reproduces_printed_zeta():
     # The bundled T values are chosen to give the printed zeta (the notes: 3.40 uN and 2.27 uN).
-    assert case.load("fig6_empty").groups.zeta == pytest.approx(1.204, rel=5e-4)
-    assert case.load("fig6_mercury").groups.zeta == pytest.approx(0.07, rel=5e-4)
+    assert casefile.load("fig6_empty").groups.zeta == pytest.approx(1.204, rel=5e-4)
+    assert casefile.load("fig6_mercury").groups.zeta == pytest.approx(0.07, rel=5e-4)
 
 
 def test_indentation_eq2_matches_notes():
     # Notes: eq. (2) with the 65 % data gives sigma = 0.092 N/m and T = 18.5 uN (10.7 uN with sin).
-    c = case.load("indent65_empty")
+    c = casefile.load("indent65_empty")
     p = c.physical
     t = c.groups.zeta * p.frequency**2 * p.length**2 * p.mass_per_length
     assert t == pytest.approx(18.5e-6, rel=3e-3)
@@ -46,7 +45,7 @@ def test_indentation_eq2_matches_notes():
     data["membrane"] = {"contact": "spring", "stiffness": 0.45, "indentation": {
         "oocyte_radius": 50e-6, "dilation_modulus": 0.45, "fold_radius": 37.1e-6, "cone_slant": 63e-6,
         "cap_height": 3e-6, "angle_deg": 30.0, "projection": "sin"}}
-    c2 = case.from_dict(data)
+    c2 = casefile.from_dict(data)
     p2 = c2.physical
     t2 = c2.groups.zeta * p2.frequency**2 * p2.length**2 * p2.mass_per_length
     assert t2 == pytest.approx(10.7e-6, rel=3e-3)
@@ -55,7 +54,7 @@ def test_indentation_eq2_matches_notes():
 def test_scaled_and_physical_forms_agree():
     for fig in ("fig4", "fig5", "fig6"):
         for fill in ("empty", "mercury"):
-            gp, gs = case.load(f"{fig}_{fill}").groups, case.load(f"{fig}_{fill}_scaled").groups
+            gp, gs = casefile.load(f"{fig}_{fill}").groups, casefile.load(f"{fig}_{fill}_scaled").groups
             assert gp.tip == gs.tip
             # the printed groups are rounded to 2-4 digits; eta 0.17 vs 1000/6000
             for key in ("lam", "zeta", "kappa", "eta", "phi"):
@@ -63,20 +62,20 @@ def test_scaled_and_physical_forms_agree():
 
 
 def test_mercury_mass_is_glass_plus_core():
-    p = case.load("fig5_mercury").physical
+    p = casefile.load("fig5_mercury").physical
     assert p.mass_per_length == pytest.approx(2290 * 2.827e-11 + 13543 * 5.027e-11, rel=1e-3)
     assert p.second_moment == pytest.approx(2.898e-22, rel=1e-3)  # the paper's I
 
 
 def test_base_motion_shapes():
-    c = case.load("fig5_mercury")
+    c = casefile.load("fig5_mercury")
     t = np.linspace(0, 3, 301)
     assert np.allclose(c.base(t), np.exp(-c.groups.eta * t) * np.sin(2 * np.pi * t))
     assert c.base.initial_velocity == pytest.approx(2 * np.pi)  # the impulsive start
-    smooth = case.from_dict(_physical(excitation={"onset": "smooth", "onset_time": 1e-4}))
+    smooth = casefile.from_dict(_physical(excitation={"onset": "smooth", "onset_time": 1e-4}))
     assert smooth.base.initial_velocity == 0.0
     assert smooth.base.onset_time == pytest.approx(0.6)  # f0 t_on
-    step = case.load("fig3_empty")
+    step = casefile.load("fig3_empty")
     assert step.base.step_rate == pytest.approx(100.0)
     assert step.base(10.0) == pytest.approx(1.0)
 
@@ -88,7 +87,7 @@ def test_sampled_base(tmp_path):
     data = _physical(excitation={"kind": "sampled", "file": "base.csv"})
     data["excitation"].pop("decay_rate")
     (tmp_path / "c.toml").write_text(_toml(data))
-    c = case.load(tmp_path / "c.toml")
+    c = casefile.load(tmp_path / "c.toml")
     ts = np.linspace(0, 5, 50)
     assert np.allclose(c.base(ts), np.exp(-ts / 6) * np.sin(2 * np.pi * ts), atol=1e-4)
 
@@ -147,7 +146,7 @@ BAD = [
 @pytest.mark.parametrize("over,field", BAD, ids=[f for _, f in BAD])
 def test_bad_physical_fields_name_the_field(over, field):
     with pytest.raises(CaseError) as e:
-        case.from_dict(_physical(**over), where="x.toml")
+        casefile.from_dict(_physical(**over), where="x.toml")
     msg = str(e.value)
     assert field in msg and "\n" not in msg
 
@@ -156,11 +155,11 @@ def test_missing_required_field():
     data = _physical()
     del data["pipette"]["youngs_modulus"]
     with pytest.raises(CaseError, match=r"pipette.youngs_modulus: missing"):
-        case.from_dict(data)
+        casefile.from_dict(data)
     data = _physical()
     del data["excitation"]["frequency"]
     with pytest.raises(CaseError, match=r"excitation.frequency: missing"):
-        case.from_dict(data)
+        casefile.from_dict(data)
 
 
 @pytest.mark.parametrize("scaled,field", [
@@ -174,27 +173,27 @@ def test_missing_required_field():
 ])
 def test_bad_scaled_fields(scaled, field):
     with pytest.raises(CaseError, match=field.replace(".", r"\.")):
-        case.from_dict({"scaled": scaled})
+        casefile.from_dict({"scaled": scaled})
 
 
 def test_scaled_and_physical_together_rejected():
     data = _physical()
     data["scaled"] = {"lambda": 1.0}
     with pytest.raises(CaseError, match="either"):
-        case.from_dict(data)
+        casefile.from_dict(data)
 
 
 def test_scaled_case_has_no_seconds():
     with pytest.raises(CaseError, match="timestep_star"):
-        case.from_dict({"scaled": {"lambda": 1.0}, "mujoco": {"timestep": 1e-6}})
+        casefile.from_dict({"scaled": {"lambda": 1.0}, "mujoco": {"timestep": 1e-6}})
 
 
 def test_bad_toml_and_missing_file(tmp_path):
     (tmp_path / "bad.toml").write_text("[pipette\nlength = 1")
     with pytest.raises(CaseError, match="not valid TOML"):
-        case.load(tmp_path / "bad.toml")
+        casefile.load(tmp_path / "bad.toml")
     with pytest.raises(CaseError, match="no such case"):
-        case.load(tmp_path / "absent.toml")
+        casefile.load(tmp_path / "absent.toml")
 
 
 def test_cli_errors_are_one_line_and_nonzero(tmp_path, capsys):
@@ -211,13 +210,13 @@ def test_cli_groups_json():
     assert set(g) >= {"lambda", "zeta", "kappa", "eta", "phi"}
     assert g["phi"] == pytest.approx(32.6, rel=5e-4)
     data = _physical(membrane={"contact": "spring", "stiffness": 0.45, "viscosity": 1.0})
-    c = case.from_dict(data)
+    c = casefile.from_dict(data)
     assert c.groups.psi == pytest.approx(0.45 / 6000.0)  # psi = k_L/(mu_L f0)
     assert math.isfinite(c.groups.as_dict()["psi"])
 
 
 def test_cli_trace_writes_named_columns_in_csv_and_npz(tmp_path):
-    from icsi_pipette.trace import read_csv
+    from icsi_pipette.io import read_csv
 
     csv, npz = tmp_path / "t.csv", tmp_path / "t.npz"
     assert cli.main(["trace", "fig4_mercury", "--out", str(csv)]) == 0
@@ -227,7 +226,7 @@ def test_cli_trace_writes_named_columns_in_csv_and_npz(tmp_path):
     for k in cols:  # the same numbers either way (CSV keeps 11 significant digits)
         assert np.allclose(cols[k], arr[k], rtol=1e-9, atol=1e-300)
     assert json.loads(str(arr["meta"]))["method"] == "analytic"
-    c = case.load("fig4_mercury")
+    c = casefile.load("fig4_mercury")
     assert np.allclose(cols["w_m"], cols["w_star"] * c.physical.amplitude)
     assert np.allclose(cols["t_s"], cols["t_star"] / c.physical.frequency)
     # a scaled case has no seconds or metres
@@ -237,7 +236,7 @@ def test_cli_trace_writes_named_columns_in_csv_and_npz(tmp_path):
 
 def nan_trace(c, *, station=1.0):
     """A stand-in solver whose run went wrong halfway (NaN from some step on)."""
-    from icsi_pipette.trace import Trace
+    from icsi_pipette.results import Trace
 
     t = c.time_grid()
     w = np.where(t < 1.0, np.sin(t), np.nan)
@@ -256,11 +255,11 @@ def test_si_conversions_need_a_physical_case():
     from icsi_pipette.errors import PipetteError
     from icsi_pipette.models import units
 
-    c = case.load("fig6_empty")
+    c = casefile.load("fig6_empty")
     p = c.physical
     # the definitions (eq. 7-10 and F_s = k_L a0 w*), one unit of each scaled quantity
     assert units.seconds(c, 1.0) == 1 / p.frequency and units.metres(c, 1.0) == p.amplitude
     assert units.spring_force(c, 1.0) == p.stiffness * p.amplitude
     assert units.hertz(c, 2 * math.pi) == pytest.approx(p.frequency, rel=1e-15)
     with pytest.raises(PipetteError, match="fig6_empty_scaled: a group-only case"):
-        units.seconds(case.load("fig6_empty_scaled"), 1.0)
+        units.seconds(casefile.load("fig6_empty_scaled"), 1.0)

@@ -12,11 +12,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from icsi_pipette.errors import CaseError
-from icsi_pipette.models import case, drag_plugin, pipette
-from icsi_pipette.sim import run
+from icsi_pipette.errors import SimulationError
+from icsi_pipette.models import casefile, pipette
+from icsi_pipette.sim import chain_design, physics, plugin, run
 
-needs_plugin = pytest.mark.skipif(not drag_plugin.available(), reason=f"no compiled drag: {drag_plugin.status()}")
+needs_plugin = pytest.mark.skipif(not plugin.available(), reason=f"no compiled drag: {plugin.status()}")
 
 
 def _bent(model: mujoco.MjModel) -> mujoco.MjData:
@@ -37,9 +37,9 @@ def _holder_drag(model: mujoco.MjModel) -> float:
 def test_native_drag_is_the_inertia_box_force(name):
     # At a bent, moving state: the plugin's passive force minus the hinge springs equals the
     # inertia-box fluid force without the holder's own (drive-cancelled) share, to rounding.
-    c = case.load(name)
-    des = pipette.design(c, segments=12)
-    box, nat = (pipette.build_model(c, design=des, native=n) for n in (False, True))
+    c = casefile.load(name)
+    des = chain_design.design(c, segments=12)
+    box, nat = (physics.load(c, des, native=n).model.ptr for n in (False, True))
     assert nat.nplugin == 1 and nat.opt.viscosity == 0.0 and box.nplugin == 0
     d_box, d_nat = _bent(box), _bent(nat)
     fluid = d_box.qfrc_fluid.copy()
@@ -55,14 +55,14 @@ def test_native_and_inertia_box_traces_agree(name, tip, monkeypatch):
     # the whole run (spring + follower load; a pinned tip with its excluded anchor), 2 periods
     import dataclasses
 
-    c = case.load(name)
+    c = casefile.load(name)
     if tip:
         c = c.replace(groups=dataclasses.replace(c.groups, tip=tip))
     c = c.replace(periods=2.0, samples=1001)
-    build = pipette.build_model
+    load = physics.load
     traces = {}
     for native in (False, True):
-        monkeypatch.setattr(pipette, "build_model", lambda *a, n=native, **k: build(*a, **{**k, "native": n}))
+        monkeypatch.setattr(physics, "load", lambda *a, n=native, **k: load(*a, **{**k, "native": n}))
         traces[native] = run.trace(c, progress=False, station=0.5 if tip else 1.0)
     assert traces[False].meta["drag"] == "inertia-box" and traces[True].meta["drag"] == "native"
     a, b = np.asarray(traces[False].w_star), np.asarray(traces[True].w_star)
@@ -76,11 +76,12 @@ def test_export_and_scene_carry_no_plugin(tmp_path):
     # (which attaches the pipette into scene.xml) likewise keeps the box drag
     from icsi_pipette.models import scene
 
-    c = case.load("fig6_mercury")
-    xml = pipette.export_mjcf(c, tmp_path / "m.xml", segments=6)
+    c = casefile.load("fig6_mercury")
+    des = chain_design.design(c, segments=6)
+    xml = pipette.export_mjcf(c, des, tmp_path / "m.xml")
     assert "icsi_pipette.drag" not in xml and "viscosity" in xml
     assert mujoco.MjModel.from_xml_string(xml).nplugin == 0
-    spec, _ = scene.build_scene_spec(c, width=64, height=64)
+    spec, _ = scene.build_scene_spec(c, pipette.build(c, des), width=64, height=64)
     model = spec.compile()
     assert model.nplugin == 0 and model.opt.viscosity > 0
 
@@ -89,33 +90,33 @@ def test_a_profiled_chain_keeps_the_inertia_box_drag():
     from tests.test_variant_profile import make
 
     c = make("fig5_mercury", fill__column_length=0.5e-3)
-    des = pipette.design(c, segments=8)
-    assert not pipette.native_drag(des.calibration, des.drag)
-    with pytest.raises(CaseError, match="native_drag: the chain's drag is not proportional to its mass"):
-        pipette.build_spec(c, design=des, native=True)
-    assert pipette.build_model(c, design=des).nplugin == 0
+    des = chain_design.design(c, segments=8)
+    assert not pipette.compiled_drag(c, des, pipette.build(c, des))
+    with pytest.raises(SimulationError, match="native drag: .*the chain's drag is not proportional to its mass"):
+        physics.load(c, des, native=True)
+    assert physics.load(c, des).model.ptr.nplugin == 0
 
 
 def test_build_reports_a_missing_or_failing_compiler(tmp_path):
     with pytest.raises(OSError, match="no C compiler"):
-        drag_plugin.build(tmp_path, compiler="no-such-cc-here")
+        plugin.build(tmp_path, compiler="no-such-cc-here")
     with pytest.raises(OSError, match="false failed"):
-        drag_plugin.build(tmp_path, compiler="false")
+        plugin.build(tmp_path, compiler="false")
     assert list(tmp_path.iterdir()) == []  # nothing half-written
 
 
 @needs_plugin
 def test_build_is_cached_per_source_and_compiler(tmp_path):
-    first = drag_plugin.build(tmp_path)
+    first = plugin.build(tmp_path)
     stamp = first.stat().st_mtime_ns
-    assert drag_plugin.build(tmp_path) == first and first.stat().st_mtime_ns == stamp
+    assert plugin.build(tmp_path) == first and first.stat().st_mtime_ns == stamp
     assert [p.name for p in tmp_path.iterdir()] == [first.name]
 
 
 def test_disabled_by_environment_falls_back_to_the_inertia_box():
-    code = ("from icsi_pipette.models import case, drag_plugin, pipette;"
-            "m = pipette.build_model(case.load('fig6_mercury'), segments=6);"
-            "print(drag_plugin.status(), m.nplugin, m.opt.viscosity > 0)")
+    code = ("from icsi_pipette.models import casefile; from icsi_pipette.sim import physics, plugin;"
+            "m = physics.load_case(casefile.load('fig6_mercury'), segments=6).model.ptr;"
+            "print(plugin.status(), m.nplugin, m.opt.viscosity > 0)")
     env = {**os.environ, "ICSI_PIPETTE_NATIVE": "0"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
                          cwd=pathlib.Path(__file__).parents[1])
@@ -124,7 +125,10 @@ def test_disabled_by_environment_falls_back_to_the_inertia_box():
 
 @needs_plugin
 def test_plugin_refuses_a_bad_exclusion():
-    spec = pipette.build_spec(case.load("fig6_mercury"), segments=4, native=True)
+    c = casefile.load("fig6_mercury")
+    des = chain_design.design(c, segments=4)
+    spec = pipette.build(c, des)
+    assert pipette.compiled_drag(c, des, spec)
     spec.plugin("fluid_drag").config = {"kappa": "1.0", "exclude": "seg_1"}  # not a root body
     with pytest.raises(ValueError, match="'exclude' names a body that is not a root body"):
         spec.compile()

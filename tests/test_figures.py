@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from icsi_pipette.compare import figures
+from icsi_pipette.studies import paper_figures
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -19,9 +19,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 def _fast_sweeps(monkeypatch):
     # 3 points per fill and sweep instead of 12: the files and curves are the same kind, 4x faster
     monkeypatch.setattr(figures, "SWEEP_POINTS", 3)
-    figures.sweep_curves.cache_clear()
+    paper_figures.sweep_curves.cache_clear()
     yield
-    figures.sweep_curves.cache_clear()
+    paper_figures.sweep_curves.cache_clear()
 
 
 def _is_png(path: pathlib.Path) -> bool:
@@ -29,15 +29,15 @@ def _is_png(path: pathlib.Path) -> bool:
 
 
 def test_every_figure_file_is_written(tmp_path):
-    facts = figures.write_all(str(tmp_path), mujoco=False)
+    facts = paper_figures.write_all(str(tmp_path), mujoco=False)
     names = sorted(pathlib.Path(f).name for f in facts["files"])
-    assert names == sorted(figures.expected_files())
+    assert names == sorted(paper_figures.expected_files())
     assert len(names) == 17  # 3(a-c) 4(a-e) 5(a-c) 6(a-b) 7(a-c) 8
     assert all(_is_png(tmp_path / n) for n in names)
 
 
 def test_mujoco_overlay_on_fig5(tmp_path):
-    d = figures.fig5(mujoco=True)
+    d = paper_figures.fig5(mujoco=True)
     for name, row in d["traces"].items():
         assert row["mujoco"] is not None and row["mujoco"].shape == row["analytic"].shape
         # the overlay is the same physics: the project's MuJoCo goal is 2 %; 5 % here only guards
@@ -51,7 +51,7 @@ def test_mujoco_overlay_on_fig5(tmp_path):
 
 def test_sweep_limits_of_the_membrane_stiffness():
     """Fig. 7(a): a soft membrane leaves the tip free; a stiff one pins it."""
-    c = figures.sweep_curves("fig7a")
+    c = paper_figures.sweep_curves("fig7a")
     free = {"empty": "fig5_empty", "mercury": "fig5_mercury"}
     for fill, case_name in free.items():
         ratio = c[fill]["F"] / (c[fill]["x"] * 12e-6)  # F_s,max / (k_L a0) = max|w*(1)|
@@ -59,7 +59,7 @@ def test_sweep_limits_of_the_membrane_stiffness():
         # beam's own static tip stiffness 3 EI/L^3 (phi = 3): the tip moves as the free tip of the
         # same fill in liquid (Fig. 5) to within the spring's and axial load's few-percent effect
         # (measured: 2 % empty, 1.4 % mercury)
-        peak_free = float(np.max(np.abs(figures.analytic_trace(case_name).w_star)))
+        peak_free = float(np.max(np.abs(paper_figures.analytic_trace(case_name).w_star)))
         assert ratio[0] == pytest.approx(peak_free, rel=0.05), fill
         assert np.all(np.diff(ratio) < 0)  # stiffer membrane, smaller tip motion
         assert ratio[-1] < 0.05 * ratio[0]  # k_L = 100 N/m: the tip is all but pinned

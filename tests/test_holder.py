@@ -14,7 +14,8 @@ import pytest
 
 from icsi_pipette.compare import metrics
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models import case
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Pulse
 from icsi_pipette.models import holder as holder_mod
 from icsi_pipette.sim import holder as sim_holder
 from icsi_pipette.sim import run as run_mod
@@ -22,7 +23,7 @@ from icsi_pipette.sim import run as run_mod
 
 @pytest.fixture(scope="module")
 def mercury():
-    return case.load("fig5_mercury")
+    return casefile.load("fig5_mercury")
 
 
 def test_negligible_pipette_shoulder_is_the_decaying_sine(mercury):
@@ -45,7 +46,7 @@ def test_default_pulse_reproduces_f0_eps_a0_after_the_pulse(mercury):
             "fill": {"material": "mercury"}, "medium": {"damping": 0.025},
             "excitation": {"amplitude": 12e-6, "frequency": 6000.0, "decay_rate": 1000.0},
             "holder": {"mass": 1.0}, "pulse": {}}
-    c = case.from_dict(data)
+    c = casefile.from_dict(data)
     assert c.pulse.shape == "half_sine" and c.pulse.width_star == pytest.approx(0.06)
     r = sim_holder.simulate(c, linear=True)
     fit = sim_holder.fit_decaying_sine(r.t_star, r.base_star, t_from=0.1)
@@ -82,7 +83,7 @@ def test_reaction_acts_back_as_momentum_balance_predicts(name, mu):
     # the shoulder's frequency and decay. The mercury tip (mode 1 below f0, modes 2+ above) adds a
     # net positive mass: the shoulder is slower than f0. The MuJoCo fit must reproduce the predicted
     # shift to 5 % of the shift itself (measured: 0.04 %-1.5 %, the fit of a multi-frequency signal).
-    c = case.load(name)
+    c = casefile.load(name)
     root = sim_holder.coupled_root(c, mass_ratio=mu)
     r = sim_holder.simulate(sim_holder.with_holder(c, mass_ratio=mu), linear=True)
     fit = sim_holder.fit_decaying_sine(r.t_star, r.base_star)
@@ -101,11 +102,11 @@ def test_pulse_spectral_factor_closed_forms():
     for tau in (0.1, 0.4, 0.9):
         for shape, r in (("rectangular", math.sin(om * tau / 2) / (om * tau / 2)),
                          ("half_sine", math.cos(om * tau / 2) / (1 - (om * tau / math.pi) ** 2))):
-            p = case.Pulse(shape=shape, width_star=tau, repetition_star=1e-3, amplitude_star=1.0)
+            p = Pulse(shape=shape, width_star=tau, repetition_star=1e-3, amplitude_star=1.0)
             f = holder_mod.spectral_factor(p, complex(0.0, om))
             assert f == pytest.approx(np.exp(-0.5j * om * tau) * r, abs=1e-10)
     # step averages carry the pulse's impulse exactly
-    p = case.Pulse(shape="gaussian", width_star=0.3, repetition_star=1e-3, amplitude_star=1.0)
+    p = Pulse(shape="gaussian", width_star=0.3, repetition_star=1e-3, amplitude_star=1.0)
     assert holder_mod.axial_steps(p, timestep=7e-3, steps=100).sum() * 7e-3 == pytest.approx(holder_mod.shape_impulse(p), rel=1e-12)
 
 
@@ -137,7 +138,7 @@ BAD = [
 def test_bad_holder_and_pulse_values_name_the_field(base, over, field):
     data = copy.deepcopy(base) | over
     with pytest.raises(CaseError) as e:
-        case.from_dict(data, where="x.toml")
+        casefile.from_dict(data, where="x.toml")
     msg = str(e.value)
     assert f"x.toml: {field}" in msg and "\n" not in msg
 
@@ -155,7 +156,7 @@ def test_cli_trace_method_holder(tmp_path):
     # `pipette trace --method holder` on a physical case with [holder] and [pulse] tables
     from icsi_pipette import cli
 
-    text = (case.resolve("fig5_mercury").read_text() +
+    text = (casefile.resolve("fig5_mercury").read_text() +
             '\n[holder]\nmass = 1e-6\n\n[pulse]\nshape = "rectangular"\nwidth = 2e-5\npeak_force = 1.0\n')
     path = tmp_path / "h.toml"
     path.write_text(text)

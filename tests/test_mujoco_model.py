@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models import case, pipette, units
+from icsi_pipette.models import casefile, chain, pipette, units
+from icsi_pipette.models.params import Case
+from icsi_pipette.sim import chain_design, euler, physics
 
 
-def _variant(name: str, **groups) -> case.Case:
-    c = case.load(name)
+def _variant(name: str, **groups) -> Case:
+    c = casefile.load(name)
     return c.replace(groups=dataclasses.replace(c.groups, **groups))
 
 
@@ -52,7 +54,7 @@ def test_inertia_box_viscous_model_is_what_the_drag_calibration_assumes():
 
 def test_axial_inertia_gives_the_requested_drag_diameter():
     for m, i, d in ((0.05, 0.05**3 / 12, 0.025), (0.1, 0.1 * 0.07**2 / 12, 0.03), (1.0, 1.0 / 12, 0.6)):
-        iax = pipette.axial_inertia_for(m, i, d)
+        iax = chain.axial_inertia_for(m, i, d)
         box = [math.sqrt(6 * (2 * i - iax) / m), math.sqrt(6 * iax / m), math.sqrt(6 * iax / m)]
         assert sum(box) / 3 == pytest.approx(d, rel=1e-12)
 
@@ -60,15 +62,15 @@ def test_axial_inertia_gives_the_requested_drag_diameter():
 @pytest.fixture
 def plain(monkeypatch):
     """The plain chain (uniform segments), whatever calibration module is installed."""
-    monkeypatch.setattr(pipette, "calibration", lambda groups, segments, timestep:
-                        pipette.plain_calibration(groups, segments))
+    monkeypatch.setattr(chain_design, "chain_calibration", lambda groups, segments, timestep:
+                        chain_design.plain_calibration(groups, segments))
 
 
 @pytest.mark.parametrize("name", ["fig5_empty", "fig6_mercury"])
 def test_drag_is_c_times_the_chain_mass_matrix(name, plain):
     # Distributed drag c on absolute velocity = c x (the chain's own mass matrix) for rigid
     # uniform segments, at any configuration; the holder's tiny drag is cancelled by the drive bias.
-    model = pipette.build_model(case.load(name), segments=8, native=False)  # the inertia-box drag
+    model = physics.load_case(casefile.load(name), segments=8, native=False).model.ptr  # the inertia-box drag
     data = _bent(model)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
@@ -81,7 +83,7 @@ def test_drag_is_c_times_the_chain_mass_matrix(name, plain):
     expected[b] -= holder * data.qvel[b]
     np.testing.assert_allclose(data.qfrc_fluid, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
     # c_model is kappa up to Euler's correction (1 - c dt = exp(-kappa dt))
-    kappa, dt = case.load(name).groups.kappa, model.opt.timestep
+    kappa, dt = casefile.load(name).groups.kappa, model.opt.timestep
     assert 1 - c_model * dt == pytest.approx(math.exp(-kappa * dt), rel=1e-12)
 
 
@@ -90,37 +92,38 @@ def test_linear_chain_matrices_are_the_engines(name):
     # chain_matrices (used for the stable dt) against mj_fullM and the engine's stiffness, holder held.
     from icsi_pipette.sim import run
 
-    c = case.load(name)
-    model = run.locked_model(c, segments=10)
+    c = casefile.load(name)
+    ph = run.locked_model(c, segments=10)
+    model = ph.model.ptr
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
-    a_q, _ = run.linearise(model)
+    a_q, _ = run.linearise(ph)
     dt = model.opt.timestep
-    mass, stiff, _ = pipette.chain_matrices(pipette.calibration(c.groups, 10, dt), c.groups)
+    mass, stiff, _ = chain.chain_matrices(chain_design.chain_calibration(c.groups, 10, dt), c.groups)
     np.testing.assert_allclose(full, mass, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(-full @ a_q, stiff, rtol=1e-5, atol=1e-6 * np.abs(stiff).max())
 
 
 def test_every_element_is_named():
     for name, extra in (("fig4_empty", ()), ("fig6_empty", ("membrane_spring", "axial_load")),):
-        model = pipette.build_model(case.load(name), segments=5)
+        model = physics.load_case(casefile.load(name), segments=5).model.ptr
         assert model.body("holder") and model.joint("base_slide") and model.actuator("drive")
         assert model.site("tip") and model.sensor("tip_pos") and model.sensor("base_pos")
         for i in range(5):
             assert model.body(f"seg_{i}") and model.joint(f"hinge_{i}") and model.geom(f"seg_{i}_geom")
         for e in extra:
             assert model.actuator(e)
-    pinned = pipette.build_model(_variant("fig5_empty", tip="pinned"), segments=5)
+    pinned = physics.load_case(_variant("fig5_empty", tip="pinned"), segments=5).model.ptr
     assert pinned.equality("membrane_pin") and pinned.body("membrane_anchor")
 
 
 def test_group_only_case_keeps_groups_with_nominal_geometry(plain):
-    c = case.load("fig5_mercury_scaled")
+    c = casefile.load("fig5_mercury_scaled")
     u = units.units(c)
     assert u.nominal and u.amplitude == pytest.approx(12e-6 / 1.1e-3)
-    model = pipette.build_model(c, segments=6, native=False)
+    model = physics.load_case(c, segments=6, native=False).model.ptr
     # tip mass 1, EI = lam (segment hinges EI/h, clamp 2 EI/h), drag c = kappa (to the Euler correction)
     assert model.body_mass[1:].sum() - pipette.HOLDER_MASS == pytest.approx(1.0)
     assert model.joint("hinge_3").stiffness[0] == pytest.approx(c.groups.lam * 6)
@@ -129,9 +132,9 @@ def test_group_only_case_keeps_groups_with_nominal_geometry(plain):
 
 
 def test_builder_carries_the_calibration_into_the_model():
-    c = case.load("fig6_mercury")
-    des = pipette.design(c, segments=9)
-    model = pipette.build_model(c, design=des)
+    c = casefile.load("fig6_mercury")
+    des = chain_design.design(c, segments=9)
+    model = physics.load_case(c, design=des).model.ptr
     cal = des.calibration
     for i in range(9):
         assert model.body(f"seg_{i}").mass[0] == pytest.approx(cal.mass[i], rel=1e-12)
@@ -143,8 +146,8 @@ def test_builder_carries_the_calibration_into_the_model():
 
 
 def test_membrane_spring_is_lateral_and_load_follows_the_tip():
-    c = case.load("fig6_empty")
-    model = pipette.build_model(c, segments=6)
+    c = casefile.load("fig6_empty")
+    model = physics.load_case(c, segments=6).model.ptr
     data = _bent(model, seed=3)
     jacp = np.zeros((3, model.nv))
     site = model.site("tip").id
@@ -168,7 +171,7 @@ def test_export_mjcf_reloads_with_the_named_elements(tmp_path):
     out = tmp_path / "model.xml"
     assert cli.main(["export-mjcf", "fig6_mercury", "--out", str(out), "--segments", "7"]) == 0
     model = mujoco.MjModel.from_xml_path(str(out))
-    built = pipette.build_model(case.load("fig6_mercury"), segments=7)
+    built = physics.load_case(casefile.load("fig6_mercury"), segments=7).model.ptr
     assert model.nq == built.nq and model.nu == built.nu
     for name in ("drive", "membrane_spring", "axial_load"):
         assert model.actuator(name)
@@ -178,28 +181,31 @@ def test_export_mjcf_reloads_with_the_named_elements(tmp_path):
 
 def test_segments_below_two_are_rejected_with_the_field_name():
     with pytest.raises(CaseError, match=r"mujoco\.segments: 1 is out of range \(2 to 2000\)"):
-        case.from_dict({"scaled": {"lambda": 1.0}, "mujoco": {"segments": 1}})
+        casefile.from_dict({"scaled": {"lambda": 1.0}, "mujoco": {"segments": 1}})
     with pytest.raises(CaseError, match="mujoco.segments"):
-        pipette.build_spec(case.load("fig4_empty"), segments=1)
+        c = casefile.load("fig4_empty")
+        pipette.build(c, chain_design.design(c, segments=1))
 
 
 def test_timestep_above_the_stable_limit_is_rejected():
-    c = case.from_dict({"scaled": {"lambda": 5.0}, "mujoco": {"segments": 10, "timestep_star": 0.01}}, name="x")
+    c = casefile.from_dict({"scaled": {"lambda": 5.0}, "mujoco": {"segments": 10, "timestep_star": 0.01}}, name="x")
     with pytest.raises(CaseError, match=r"mujoco\.timestep_star: 0\.01 is above the stable limit"):
-        pipette.build_spec(c)
+        pipette.build(c, chain_design.design(c))
     ok = c.replace(mujoco=dataclasses.replace(c.mujoco, timestep_star=None))
-    auto = pipette.build_model(ok).opt.timestep
-    limit = pipette.stable_limit(pipette.highest_frequency(pipette.plain_calibration(ok.groups, 10), ok.groups), 0.0)
-    assert auto <= pipette.STABILITY_MARGIN * limit * (1 + 1e-12)
+    auto = physics.load_case(ok).model.ptr.opt.timestep
+    limit = euler.stable_timestep(chain_design.highest_frequency(chain_design.plain_calibration(ok.groups, 10), ok.groups),
+                                  0.0)
+    assert auto <= chain_design.STABILITY_MARGIN * limit * (1 + 1e-12)
 
 
 def test_dm_control_physics_reads_the_model_by_name():
     # dm_control suite style: results read by name, never by index
     from dm_control import mujoco as dm_mujoco
 
-    physics = dm_mujoco.Physics.from_xml_string(pipette.build_spec(case.load("fig6_empty"), segments=5).to_xml())
-    physics.named.data.qpos["base_slide"] = 0.01
-    physics.forward()
-    assert physics.named.data.site_xpos["tip"][1] == pytest.approx(0.01)
-    assert physics.named.data.sensordata["tip_pos"][1] == pytest.approx(0.01)
-    assert physics.named.model.actuator_gainprm["drive"][0] == pipette.HOLDER_MASS
+    c = casefile.load("fig6_empty")
+    ph = dm_mujoco.Physics.from_xml_string(pipette.build(c, chain_design.design(c, segments=5)).to_xml())
+    ph.named.data.qpos["base_slide"] = 0.01
+    ph.forward()
+    assert ph.named.data.site_xpos["tip"][1] == pytest.approx(0.01)
+    assert ph.named.data.sensordata["tip_pos"][1] == pytest.approx(0.01)
+    assert ph.named.model.actuator_gainprm["drive"][0] == pipette.HOLDER_MASS

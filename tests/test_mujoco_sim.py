@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import pathlib
 
 import mujoco
 import numpy as np
@@ -17,27 +16,28 @@ from mujoco import rollout
 
 from icsi_pipette.compare import analytic, metrics
 from icsi_pipette.errors import SimulationError
-from icsi_pipette.models import case, pipette
-from icsi_pipette.sim import run
+from icsi_pipette.models import casefile, pipette
+from icsi_pipette.models.params import Case
+from icsi_pipette.sim import chain_design, physics, run
 
 
 def _scaled(scaled: dict, *, excitation: dict | None = None, periods: float = 2.0, samples: int = 1001,
-            mujoco_table: dict | None = None, base_dir=None, name: str = "t") -> case.Case:
+            mujoco_table: dict | None = None, base_dir=None, name: str = "t") -> Case:
     data = {"scaled": scaled, "output": {"periods": periods, "samples": samples}}
     if excitation:
         data["excitation"] = excitation
     if mujoco_table:
         data["mujoco"] = mujoco_table
-    return case.from_dict(data, name=name, base_dir=base_dir)
+    return casefile.from_dict(data, name=name, base_dir=base_dir)
 
 
 @functools.cache
 def _analytic(name: str):
-    return analytic.trace(case.load(name))
+    return analytic.trace(casefile.load(name))
 
 
 # ------------------------------------------------------------------------------ drive
-def _sampled_case(tmp_path) -> case.Case:
+def _sampled_case(tmp_path) -> Case:
     t = np.linspace(0, 2.0, 41)
     w = np.sin(np.pi * t) ** 2 * np.cos(3 * t)  # starts at rest at the origin
     (tmp_path / "base.csv").write_text("t_star,w_star\n" + "\n".join(f"{a:.6f},{b:.9f}" for a, b in zip(t, w)))
@@ -65,8 +65,9 @@ def test_drive_realises_the_base_history(kind, tmp_path):
 
 def test_tip_station_matches_the_engine_sensor():
     c = _scaled({"lambda": 0.47, "kappa": 5.6}, periods=0.3, samples=31, mujoco_table={"segments": 6})
-    model = pipette.build_model(c)
-    r = run.simulate(c, model=model, stations=(0.0, 1.0))
+    ph = physics.load_case(c)
+    model = ph.model.ptr
+    r = run.simulate(c, ph=ph, stations=(0.0, 1.0))
     np.testing.assert_allclose(r.w_star[:, 0], r.base_star, atol=1e-12)  # x* = 0 is the holder
     # the last output state through mj_forward: the tip_pos sensor is the same lateral position
     data = mujoco.MjData(model)
@@ -90,8 +91,9 @@ def _decay(kappa: float) -> tuple[float, float]:
     """Free decay of the linearised chain's mode 1 (holder held): (damping ratio, omega) measured
     by a two-term linear prediction y_{n+1} = a y_n + b y_{n-1} fitted to the tip history."""
     c = _scaled({"lambda": 0.47, "kappa": kappa}, periods=8.0, mujoco_table={"segments": 12})
-    model = run.locked_model(c)
-    a_q, _ = run.linearise(model)
+    ph = run.locked_model(c)
+    model = ph.model.ptr
+    a_q, _ = run.linearise(ph)
     lam, vec = np.linalg.eig(a_q)
     shape = np.real(vec[:, np.argmax(np.real(lam))])  # mode 1: the least negative -omega^2
     data = mujoco.MjData(model)
@@ -144,11 +146,11 @@ def test_first_three_frequencies_at_default_segments(tip):
 # ------------------------------------------------------------------------------ errors
 def test_instability_is_a_simulation_error_not_garbage(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to ./MUJOCO_LOG.TXT
-    c = case.load("fig4_mercury")
-    model = pipette.build_model(c, segments=8)
-    model.opt.timestep *= 10  # far beyond 2 / omega_max, bypassing the builder's check
+    c = casefile.load("fig4_mercury")
+    ph = physics.load_case(c, segments=8)
+    ph.model.ptr.opt.timestep *= 10  # far beyond 2 / omega_max, bypassing the builder's check
     with pytest.raises(SimulationError, match="unstable"):
-        run.simulate(c, model=model)
+        run.simulate(c, ph=ph)
 
 
 # ------------------------------------------------------------------------------ paper traces
@@ -167,7 +169,7 @@ PAPER = [
 @pytest.mark.parametrize("name,bound", PAPER)
 def test_paper_case_tracks_the_analytic_trace(name, bound):
     ref = _analytic(name)
-    tr = run.trace(case.load(name))
+    tr = run.trace(casefile.load(name))
     res = metrics.compare(ref, tr)
     assert res["e_max"] < bound, res
     assert tr.meta["tracking_error"] < 1e-3
@@ -176,16 +178,16 @@ def test_paper_case_tracks_the_analytic_trace(name, bound):
 @pytest.mark.parametrize("name", ["fig4_mercury", "fig6_mercury"])
 def test_high_fidelity_meets_half_a_percent(name):
     # high = N 32 + linear kinematics: measured 0.05 % (fig4_mercury), 0.07 % (fig6_mercury)
-    c = case.load(name)
+    c = casefile.load(name)
     tr = run.trace(c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity="high")))
-    assert tr.meta["kinematics"] == "linear" and tr.meta["segments"] == pipette.SEGMENTS["high"]
+    assert tr.meta["kinematics"] == "linear" and tr.meta["segments"] == chain_design.SEGMENTS["high"]
     assert metrics.compare(_analytic(name), tr)["e_max"] < 5e-3
 
 
 def test_linear_kinematics_removes_the_large_rotation_error():
     # The true a0/L adds the chain's large-rotation effects (amplitude^2: x3 amplitude -> ~x9
     # difference); with linear kinematics the same chain converges to the linear PDE.
-    c = case.load("fig4_mercury")
+    c = casefile.load("fig4_mercury")
     ref = _analytic("fig4_mercury")
     geo = metrics.compare(ref, run.trace(c, segments=24, linear=False))["e_max"]
     lin = metrics.compare(ref, run.trace(c, segments=24, linear=True))["e_max"]
@@ -204,7 +206,7 @@ def test_cli_compare_prints_metrics_and_writes_the_overlay(tmp_path, capsys):
     for key in ("e_max", "rms", "peak_diff", "lag_star", "tracking_error", "segments", "timestep_star", "steps",
                 "wall_s"):
         assert key in mj
-    assert mj["e_max"] < 0.005 and mj["segments"] == pipette.SEGMENTS["default"]
+    assert mj["e_max"] < 0.005 and mj["segments"] == chain_design.SEGMENTS["default"]
     assert fe["e_max"] < 1e-3  # the finite-element solution holds 0.1 % on every bundled case
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -213,7 +215,7 @@ def test_fixed_smaller_timestep_is_not_less_accurate():
     # docs/MUJOCO.md 6.0: fig6_empty at the default N was 0.13 % at the automatic dt but 1.03 % at
     # dt/4 (minimum-norm stiffness); the participation fit keeps dt/4 within the Euler effect of
     # test_calibration.py's replica check (slack 0.1 % of the peak, measured +0.03 %).
-    c = case.load("fig6_empty")
+    c = casefile.load("fig6_empty")
     ref = _analytic("fig6_empty")
     auto = run.trace(c)
     dt = auto.meta["timestep_star"]
@@ -223,17 +225,17 @@ def test_fixed_smaller_timestep_is_not_less_accurate():
     assert e_small <= e_auto + 1e-3, (e_auto, e_small)
 
 
-def _pinned_smooth(periods: float = 2.0) -> case.Case:
+def _pinned_smooth(periods: float = 2.0) -> Case:
     # the physical empty pipette in liquid (fig5_empty) pressed on a pinned membrane, smooth onset
     # (onset_time 50 us = 0.3 periods): analytic.py's reaction series converges only then
     import tomllib
 
-    data = tomllib.loads((pathlib.Path(case.__file__).parent / "cases" / "fig5_empty.toml").read_text())
+    data = tomllib.loads((casefile.bundled_dir() / "fig5_empty.toml").read_text())
     data.pop("case")
     data["membrane"] = {"contact": "pinned"}
     data["excitation"].update(onset="smooth", onset_time=5e-5)
     data["output"] = {"periods": periods, "samples": 1001}
-    return case.from_dict(data, name="pinned_smooth")
+    return casefile.from_dict(data, name="pinned_smooth")
 
 
 def test_pinned_shear_force_matches_the_analytic_reaction():

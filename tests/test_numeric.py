@@ -13,14 +13,13 @@ from beam_roots import cantilever_wavenumbers
 
 from icsi_pipette.compare import numeric
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models import case
-
-
-def _case(**scaled) -> case.Case:
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
+def _case(**scaled) -> Case:
     tables = {"scaled": {"lambda": 0.47, "tip": "free", **{k: v for k, v in scaled.items() if k not in ("excitation", "output")}},
               "excitation": scaled.get("excitation", {"kind": "decaying_sine"}),
               "output": scaled.get("output", {"periods": 6.0, "samples": 3001})}
-    return case.from_dict(tables)
+    return casefile.from_dict(tables)
 
 
 def test_shape_function_derivatives_match_finite_differences():
@@ -79,7 +78,7 @@ def test_high_order_elements_converge_exponentially():
     assert e16.max() < 1e-10  # ... degree 16 does, to round-off of the generalized eigenproblem
 
 
-def _slow_step(**scaled) -> case.Case:
+def _slow_step(**scaled) -> Case:
     # tanh(0.5 t) over 40 periods with kappa = 10: every mode decays as exp(-5 t) and b' ~ 2 e^{-40}
     return _case(kappa=10.0, step_rate=0.5, excitation={"kind": "tanh_step"},
                  output={"periods": 40.0, "samples": 401}, **scaled)
@@ -125,7 +124,7 @@ def test_pinned_tip_does_not_move():
 
 def test_exact_and_polynomial_time_integrators_agree():
     # decaying sine: the augmented-expm path is exact; the general path's error is measured here
-    c = case.load("fig5_mercury")
+    c = casefile.load("fig5_mercury")
     w_exact, _ = numeric.solve(c, np.array([1.0]), elements=4, degree=16, integrator="exact")
     w_poly, _ = numeric.solve(c, np.array([1.0]), elements=4, degree=16, integrator="polynomial")
     # degree-7 forcing on dt* = 0.002: interpolation error ~ (2 pi dt)^8 / 8! ~ 1e-18, so round-off
@@ -135,7 +134,7 @@ def test_exact_and_polynomial_time_integrators_agree():
 def test_sampled_base_matches_its_closed_form():
     # a sampled copy of the decaying sine switched on at t0 and off (held) at t1, both inside a
     # time step (dt* = 0.002): the velocity jumps there are applied by splitting the step
-    c = case.load("fig4_mercury")
+    c = casefile.load("fig4_mercury")
     t0, t1 = 0.501, 4.2493
     ts = np.linspace(t0, t1, 7497)
     ws = np.exp(-c.base.eta * (ts - t0)) * np.sin(2 * np.pi * (ts - t0))
@@ -162,7 +161,7 @@ def test_sampled_base_matches_its_closed_form():
 def test_default_resolution_is_converged_on_the_hardest_case():
     # fig4_mercury: no damping, lam = 0.47, impulsive start. Error ~ unresolved mode tail; the
     # default must sit within 2e-5 of the peak of a ~2x finer solution (docs/NUMERIC.md)
-    c = case.load("fig4_mercury").replace(samples=1201)
+    c = casefile.load("fig4_mercury").replace(samples=1201)
     w = numeric.trace(c).w_star
     fine = numeric.trace(c, elements=12, degree=36).w_star
     assert np.max(np.abs(w - fine)) < 2e-5 * np.max(np.abs(fine))
@@ -171,7 +170,7 @@ def test_default_resolution_is_converged_on_the_hardest_case():
 def test_cubic_trace_converges_slowly_because_of_the_impulsive_start():
     # the impulsive start excites modes with tip amplitude ~ k_n^-3: cubic-element phase errors
     # ~ t (k h)^4 omega leave an error ~ h^(4/3) (docs/NUMERIC.md); it must still fall steadily
-    c = case.load("fig4_mercury").replace(samples=1201)
+    c = casefile.load("fig4_mercury").replace(samples=1201)
     w = {ne: numeric.trace(c, elements=ne, degree=3).w_star for ne in (16, 32, 64)}
     d1 = np.max(np.abs(w[16] - w[32]))
     d2 = np.max(np.abs(w[32] - w[64]))
@@ -179,7 +178,7 @@ def test_cubic_trace_converges_slowly_because_of_the_impulsive_start():
 
 
 def test_flutter_names_zeta():
-    c = case.load("fig6_empty")
+    c = casefile.load("fig6_empty")
     g = c.groups
     ok = c.replace(groups=dataclasses.replace(g, zeta=30 * g.lam))  # flutter at 37.18 lam (phi = 32.6)
     assert numeric.modes(ok, count=3)[0].omega > 0

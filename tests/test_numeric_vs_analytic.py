@@ -19,12 +19,12 @@ from beam_roots import cantilever_wavenumbers
 
 from icsi_pipette.compare import analytic, metrics, numeric
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models import case
-
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
 TOL = 1e-3  # the requirement, e_max / peak
 
 
-def _e_max(c: case.Case, station: float = 1.0) -> float:
+def _e_max(c: Case, station: float = 1.0) -> float:
     with warnings.catch_warnings():  # tanh_step: cosh overflow in BaseMotion.velocity far out (harmless)
         warnings.simplefilter("ignore", RuntimeWarning)
         a = analytic.trace(c, station=station)
@@ -34,23 +34,23 @@ def _e_max(c: case.Case, station: float = 1.0) -> float:
     return e
 
 
-@pytest.mark.parametrize("name", [n for n in case.bundled_cases() if case.load(n).drag is None])
+@pytest.mark.parametrize("name", [n for n in casefile.bundled_cases() if casefile.load(n).drag is None])
 def test_bundled_case_agrees(name):  # nonlinear-drag cases: no analytic side (tests/test_variant_drag.py)
     # 1001 output samples over the case's 6 periods (the convolution path of the analytic side
     # costs ~ samples); the full 3001-sample grid gives e_max <= 2e-4 too (docs/NUMERIC.md)
-    c = case.load(name).replace(samples=1001)
+    c = casefile.load(name).replace(samples=1001)
     assert _e_max(c) < TOL
 
 
-def _designed(base: str, **groups) -> case.Case:
-    c = case.load(base).replace(samples=1001)
+def _designed(base: str, **groups) -> Case:
+    c = casefile.load(base).replace(samples=1001)
     return c.replace(groups=dataclasses.replace(c.groups, **groups))
 
 
 def test_large_follower_load():
     # 70 % of the flutter load (zeta_cr = 37.18 lam at phi = 32.6, from both solvers): the modes are
     # far from orthogonal; the analytic side needs its adjoint (biorthogonal) projection
-    c = case.load("fig6_empty")
+    c = casefile.load("fig6_empty")
     zeta = 0.7 * analytic.critical_load(c.groups)
     assert _e_max(_designed("fig6_empty", zeta=zeta)) < TOL
 
@@ -78,13 +78,13 @@ def test_pinned_tip():
 def test_mode_one_critically_damped():
     # kappa = 2 omega_1 (the paper's eq. 27 is singular there); omega_1 = sqrt(lam) k_1^2
     k1 = cantilever_wavenumbers(1)[0]
-    c = case.load("fig5_mercury")
+    c = casefile.load("fig5_mercury")
     c = _designed("fig5_mercury", kappa=2 * np.sqrt(c.groups.lam) * k1**2)
     assert _e_max(c) < TOL
 
 
 def test_tanh_step_with_spring_and_load():
-    c = case.from_dict({"scaled": {"lambda": 0.47, "zeta": 0.3, "kappa": 2.0, "phi": 10.0, "tip": "spring",
+    c = casefile.from_dict({"scaled": {"lambda": 0.47, "zeta": 0.3, "kappa": 2.0, "phi": 10.0, "tip": "spring",
                                    "step_rate": 20.0},
                         "excitation": {"kind": "tanh_step"}, "output": {"periods": 6.0, "samples": 1001}})
     assert _e_max(c) < TOL
@@ -93,7 +93,7 @@ def test_tanh_step_with_spring_and_load():
 def test_smooth_onset():
     # undamped mercury tip (the hardest), onset 1 - exp(-(t/0.25)^2): no impulsive start, so both
     # sides converge fast here
-    c = case.from_dict({"scaled": {"lambda": 0.47, "eta": 0.17, "onset_time": 0.25, "tip": "free"},
+    c = casefile.from_dict({"scaled": {"lambda": 0.47, "eta": 0.17, "onset_time": 0.25, "tip": "free"},
                         "excitation": {"kind": "decaying_sine", "onset": "smooth"},
                         "output": {"periods": 6.0, "samples": 1001}})
     assert _e_max(c) < TOL
@@ -104,7 +104,7 @@ def test_sampled_base(tmp_path):
     t = np.linspace(0.0, 3.0, 400)
     w = np.sin(2 * np.pi * t) ** 3 * np.exp(-t)
     np.savetxt(tmp_path / "base.csv", np.column_stack([t, w]), delimiter=",", header="t_star,w_star", comments="")
-    c = case.from_dict({"scaled": {"lambda": 0.47, "kappa": 1.0, "phi": 32.6, "zeta": 0.07, "tip": "spring"},
+    c = casefile.from_dict({"scaled": {"lambda": 0.47, "kappa": 1.0, "phi": 32.6, "zeta": 0.07, "tip": "spring"},
                         "excitation": {"kind": "sampled", "file": "base.csv"},
                         "output": {"periods": 6.0, "samples": 1001}}, base_dir=tmp_path)
     assert _e_max(c) < TOL
@@ -121,7 +121,7 @@ def test_station_mid_span(station):
 def test_modes_one_to_five(name, zeta_frac):
     # both sides converge to round-off for the low modes (FE: exponential in degree; analytic:
     # bisection on the 4x4 determinant), so 1e-8 is far above either error
-    c = case.load(name)
+    c = casefile.load(name)
     if zeta_frac is not None:
         c = c.replace(groups=dataclasses.replace(c.groups, zeta=zeta_frac * analytic.critical_load(c.groups)))
     a = np.array([m.omega for m in analytic.modes(c, count=5)])
@@ -132,7 +132,7 @@ def test_modes_one_to_five(name, zeta_frac):
 
 def test_compare_refuses_a_nan_trace():
     # a NaN sample would otherwise vanish in max() / argmax() and report a plausible e_max
-    from icsi_pipette.trace import Trace
+    from icsi_pipette.results import Trace
 
     t = np.linspace(0.0, 1.0, 11)
     good = Trace(method="analytic", station=1.0, t_star=t, w_star=np.sin(t), base_star=t)

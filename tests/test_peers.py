@@ -19,7 +19,7 @@ from peers import elastica, flexcomp  # noqa: E402
 
 from icsi_pipette.compare import analytic  # noqa: E402
 from icsi_pipette.compare.metrics import compare  # noqa: E402
-from icsi_pipette.models import case as case_mod  # noqa: E402
+from icsi_pipette.models import casefile  # noqa: E402
 
 K1 = 1.8751040687119611
 LAM = 5.384  # fig4_empty
@@ -62,7 +62,7 @@ def test_flexcomp_trace_converges_to_analytic():
     # fig4_empty, 2 periods, Euler at 0.95 of the explicit limit. The error is phase drift of the
     # O(N^-2) mode errors, so doubling N must cut e_max well below half; 1.55 % measured over 6
     # periods at N = 40, less over 2.
-    c = case_mod.load("fig4_empty").replace(periods=2.0, samples=1001)
+    c = casefile.load("fig4_empty").replace(periods=2.0, samples=1001)
     ref = analytic.trace(c)
     errs = []
     for n, dt in ((20, 5e-4), (40, 1.25e-4)):
@@ -77,7 +77,7 @@ def test_flexcomp_trace_converges_to_analytic():
 def test_elastica_staggered_clamp_beats_plain_and_converges():
     # fig4_mercury over half a period at 0.9 of the stable step: measured e_max 35 % (plain, N = 10),
     # 18 % (staggered, N = 10), 6.6 % (staggered, N = 20).
-    c = case_mod.load("fig4_mercury").replace(periods=0.5, samples=251)
+    c = casefile.load("fig4_mercury").replace(periods=0.5, samples=251)
     ref = analytic.trace(c)
     r = flexcomp.geometry(c)["gyration_radius"]
 
@@ -99,4 +99,4 @@ def test_elastica_missing_is_reported_cleanly(monkeypatch):
 
     monkeypatch.setattr(elastica, "available", lambda: False)
     with pytest.raises(PipetteError, match="pyelastica is not installed"):
-        elastica.simulate(case_mod.load("fig4_empty"), elements=10, timestep=1e-5)
+        elastica.simulate(casefile.load("fig4_empty"), elements=10, timestep=1e-5)

@@ -16,7 +16,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from icsi_pipette.models import case as cases
+from icsi_pipette.models import casefile
 from icsi_pipette.renders import backend, video
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -34,7 +34,7 @@ def _run(code: str, backend_name: str | None, *, timeout: float = 120) -> subpro
 
 def _short_case(tmp_path: pathlib.Path, name: str = "fig6_mercury", periods: float = 0.5) -> pathlib.Path:
     """A bundled case cut to `periods` (the physics as bundled; fewer frames to render)."""
-    text = cases.resolve(name).read_text()
+    text = casefile.resolve(name).read_text()
     text = text.replace("periods = 6.0", f"periods = {periods}")
     assert f"periods = {periods}" in text
     path = tmp_path / f"{name}_short.toml"
@@ -48,8 +48,9 @@ FRAMES_CODE = """
     import numpy as np
     from icsi_pipette.renders import backend, video
     assert backend.select("{name}")
-    from icsi_pipette.models import case, scene
-    c = case.load("fig6_mercury")
+    from icsi_pipette.models import casefile
+    from icsi_pipette.models import scene
+    c = casefile.load("fig6_mercury")
     sc = scene.build_scene(c, width=160, height=96)
     t = np.array([0.0, 0.25, 0.5])
     # rest, then the holder moved laterally by 0.05 L (magnify 1): the pipette must show and move
@@ -157,7 +158,7 @@ def test_magnification_is_display_only_and_linear():
 
     from icsi_pipette.models import scene
 
-    c = cases.load("fig5_mercury")
+    c = casefile.load("fig5_mercury")
     sc = scene.build_scene(c, width=64, height=64)
     d = mujoco.MjData(sc.model)
     n = sum(1 for k in sc.joint_qpos if k.startswith("hinge_"))
@@ -179,7 +180,7 @@ def test_contact_case_indents_the_oolemma_at_the_tip():
     from icsi_pipette.models import scene
 
     for name, contact in (("fig6_empty", True), ("fig5_empty", False)):
-        sc = scene.build_scene(cases.load(name), width=64, height=64)
+        sc = scene.build_scene(casefile.load(name), width=64, height=64)
         d = mujoco.MjData(sc.model)
         mujoco.mj_forward(sc.model, d)
         tip = d.site(scene.PREFIX + "tip").xpos
@@ -194,7 +195,7 @@ def test_contact_case_indents_the_oolemma_at_the_tip():
             moved = sc.dent_vertices(d)
             assert np.abs(moved - sc.dent_rest).max() == pytest.approx(0.01, rel=1e-6)  # the apex follows
         else:
-            gap = scene.FREE_GAP / scene.geometry(cases.load(name))["length"]
+            gap = scene.FREE_GAP / scene.geometry(casefile.load(name))["length"]
             assert nearest == pytest.approx(gap, rel=1e-3)  # free tip: the cell waits 30 um ahead
 
 
@@ -207,7 +208,7 @@ def test_scene_reads_the_model_axes():
 
     from icsi_pipette.models import scene
 
-    sc = scene.build_scene(cases.load("fig5_empty"), pipette=standin_spec(), width=64, height=64)
+    sc = scene.build_scene(casefile.load("fig5_empty"), pipette=standin_spec(), width=64, height=64)
     d = mujoco.MjData(sc.model)
     sc.pose(d, {"base_slide": 0.02}, magnify=1.0)
     np.testing.assert_allclose(d.site(scene.PREFIX + "tip").xpos, [1.0, 0.02, 0.0], atol=1e-9)

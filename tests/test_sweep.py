@@ -20,7 +20,7 @@ import pytest  # noqa: E402
 
 from icsi_pipette import cli  # noqa: E402
 from icsi_pipette.errors import CaseError, PipetteError  # noqa: E402
-from icsi_pipette.models import case  # noqa: E402
+from icsi_pipette.models import casefile
 from icsi_pipette.sim import sweep  # noqa: E402
 
 # Short runs keep the file fast: 2 periods, 201 samples (the solvers' accuracy is not under test).
@@ -47,10 +47,10 @@ def test_product_order_ranges_and_zip():
     assert len({p.key for p in s.points}) == 15
     # every point is the case file the user would have written by hand
     for p in s.points:
-        data = tomllib.loads(case.resolve("fig6_mercury").read_text())
+        data = tomllib.loads(casefile.resolve("fig6_mercury").read_text())
         data["fill"]["material"] = p.values["fill.material"]
         data["membrane"]["stiffness"] = p.values["membrane.stiffness"]
-        assert p.case.groups == case.from_dict(data).groups
+        assert p.case.groups == casefile.from_dict(data).groups
     z = sweep.from_dict({"sweep": {"base": "fig6_mercury", "mode": "zip", "methods": ["numeric"]},
                          "vary": {"membrane": {"stiffness": [0.1, 0.2, 0.3]}, "medium": {"damping": [0.0, 0.01, 0.02]}}})
     assert [(p.values["membrane.stiffness"], p.values["medium.damping"]) for p in z.points] == [
@@ -74,7 +74,7 @@ def test_bundled_sweeps():
     # the deepest point is the paper's 65 % data: eq. (2) gives T = 18.5 uN (PHYSICS-NOTES), as the
     # bundled indent65 case; depth 0 has no force; a shallow point whose cone is smaller than the
     # cap (pi r d < 2 pi R h) is slack
-    assert f8[19].case.physical.axial_force == pytest.approx(case.load("indent65_empty").physical.axial_force, rel=1e-12)
+    assert f8[19].case.physical.axial_force == pytest.approx(casefile.load("indent65_empty").physical.axial_force, rel=1e-12)
     assert f8[19].case.physical.axial_force == pytest.approx(18.5e-6, rel=3e-3)
     assert f8[0].case.physical.axial_force == 0.0 and f8[2].case.physical.axial_force == 0.0
     assert f8[3].case.physical.axial_force > 0.0
@@ -131,10 +131,10 @@ def test_row_is_the_direct_solution(tmp_path):
     res = sweep.run(sweep.from_dict(_sweep()), out_dir=tmp_path, progress=False)
     assert res.failed == 0 and res.complete
     for r in res.rows:
-        data = tomllib.loads(case.resolve("fig6_mercury").read_text()) | copy.deepcopy(FAST)
+        data = tomllib.loads(casefile.resolve("fig6_mercury").read_text()) | copy.deepcopy(FAST)
         data["fill"]["material"] = r["fill.material"]
         data["membrane"]["stiffness"] = r["membrane.stiffness"]
-        c = case.from_dict(data)
+        c = casefile.from_dict(data)
         peak = float(np.max(np.abs(numeric.trace(c).w_star)))
         assert r["peak_w_star_numeric"] == peak
         assert r["F_s_max_N"] == pytest.approx(c.physical.stiffness * 12e-6 * peak, rel=1e-15)  # F_s = k_L a0 w*

@@ -10,28 +10,30 @@ import pytest
 from icsi_pipette import cli
 from icsi_pipette.compare import analytic, metrics, nonlinear, numeric, study_drag
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import case, units
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
+from icsi_pipette.models import units
 from icsi_pipette.sim import run
 
 
 def _drag(**medium) -> dict:
-    data = case.read_toml(case.resolve("fig5_empty_nonlinear_drag"))
+    data = casefile.read_toml(casefile.resolve("fig5_empty_nonlinear_drag"))
     data["medium"] = {"drag": "nonlinear", **medium}
     return data
 
 
-def _short(name: str, periods: float, samples: int) -> case.Case:
-    return case.load(name).replace(periods=periods, samples=samples)
+def _short(name: str, periods: float, samples: int) -> Case:
+    return casefile.load(name).replace(periods=periods, samples=samples)
 
 
 # ----------------------------------------------------------------------------- the law
 def test_eq15_coefficients_from_eqs13_14():
     # eq. (15) prints 0.0075 and 0.0123 (3 digits): D = 15 um reproduces both; the 10 um tip does not
-    d = case.load("fig5_empty_nonlinear_drag").drag
+    d = casefile.load("fig5_empty_nonlinear_drag").drag
     assert d.diameter == 15e-6
     assert d.quadratic == pytest.approx(0.0075, rel=1e-12)
     assert d.power == pytest.approx(0.0123, abs=5e-5)
-    tip = case.from_dict(_drag(), name="tip").drag  # default D = the outer diameter
+    tip = casefile.from_dict(_drag(), name="tip").drag  # default D = the outer diameter
     assert tip.diameter == 10e-6 and tip.quadratic == pytest.approx(0.005) and abs(tip.power - 0.0123) > 1e-3
     # the closed form is eq. (13) with eq. (14)'s C_D, sign opposing U, to round-off
     u = np.array([-2.0, -0.3, 1e-4, 0.05, 0.45, 3.0])
@@ -40,7 +42,7 @@ def test_eq15_coefficients_from_eqs13_14():
 
 
 def test_scaled_law_and_slope():
-    c = case.load("fig5_mercury_nonlinear_drag")
+    c = casefile.load("fig5_mercury_nonlinear_drag")
     p, d = c.physical, c.drag
     v = np.linspace(-8, 8, 33)
     f, df = d.scaled(v)
@@ -56,7 +58,7 @@ def test_scaled_law_and_slope():
 
 def test_harmonic_balance_c_eq():
     # energy per cycle of F_D at U = U0 sin equals that of c_eq U (midpoint rule, 2e5 points: ~1e-9)
-    d = case.load("fig5_empty_nonlinear_drag").drag
+    d = casefile.load("fig5_empty_nonlinear_drag").drag
     th = (np.arange(200_000) + 0.5) * 2 * np.pi / 200_000
     for u0 in (0.05, 0.45, 2.0):
         u = u0 * np.sin(th)
@@ -82,25 +84,25 @@ def test_bad_drag_keys(medium, field):
     data = _drag()
     data["medium"].update(medium)
     with pytest.raises(CaseError) as e:
-        case.from_dict(data, where="x.toml")
+        casefile.from_dict(data, where="x.toml")
     assert field in str(e.value) and "\n" not in str(e.value)
 
 
 def test_scaled_and_holder_cases_refuse():
-    data = case.read_toml(case.resolve("fig5_empty_scaled"))
+    data = casefile.read_toml(casefile.resolve("fig5_empty_scaled"))
     data["medium"] = {"drag": "nonlinear"}
     with pytest.raises(CaseError, match=r"medium.drag: a \[scaled\] case cannot"):
-        case.from_dict(data)
+        casefile.from_dict(data)
     data = _drag()
     data["holder"] = {}
     with pytest.raises(CaseError, match="not supported together with"):
-        case.from_dict(data)
+        casefile.from_dict(data)
 
 
 def test_absent_key_is_the_baseline():
-    lin, zero = case.load("fig5_empty"), case.from_dict({**_drag(), "medium": {"damping": 0.025}})
+    lin, zero = casefile.load("fig5_empty"), casefile.from_dict({**_drag(), "medium": {"damping": 0.025}})
     assert lin.drag is None and zero.drag is None and zero.groups == lin.groups
-    nl = case.load("fig5_empty_nonlinear_drag")
+    nl = casefile.load("fig5_empty_nonlinear_drag")
     assert nl.groups.kappa == 0.0 and nl.groups.lam == lin.groups.lam
 
 
@@ -110,7 +112,7 @@ def test_analytic_refuses_but_modes_stay():
     for fn in (analytic.trace, analytic.spectrum, lambda cc: analytic.profiles(cc, np.array([1.0]))):
         with pytest.raises(PipetteError, match="nonlinear drag has no modal solution; use --method numeric"):
             fn(c)
-    spring = case.from_dict({**_drag(), "membrane": {"contact": "spring", "stiffness": 0.45}})
+    spring = casefile.from_dict({**_drag(), "membrane": {"contact": "spring", "stiffness": 0.45}})
     with pytest.raises(PipetteError, match="no modal solution"):
         analytic.shear_force(spring)
     m = analytic.modes(c, count=2)  # the drag's slope is 0 at rest: the undamped modes
@@ -135,10 +137,10 @@ def test_etdrk4_agrees_with_radau():
     # two independent time integrators on the nonlinear law. Radau must resolve the oscillatory
     # stiff modes, so only a tiny FE space (2 x degree 4) and a smooth onset are affordable: 5 s.
     # Measured difference 3.7e-7 of the peak (1.5 periods; 4.7e-6 on 3 x degree 5)
-    data = case.read_toml(case.resolve("fig5_mercury_nonlinear_drag"))
+    data = casefile.read_toml(casefile.resolve("fig5_mercury_nonlinear_drag"))
     data["excitation"].update(onset="smooth", onset_time=0.3 / 6000)
     data["output"] = {"periods": 1.0, "samples": 201}
-    c = case.from_dict(data)
+    c = casefile.from_dict(data)
     a = nonlinear.trace(c, elements=2, degree=4)
     b = nonlinear.trace(c, elements=2, degree=4, integrator="radau", rtol=1e-7)
     assert metrics.compare(b, a)["e_max"] < 1e-5
@@ -151,13 +153,13 @@ def test_amplitude_dependence():
         data = _drag(drag_diameter=15e-6)
         data["excitation"]["amplitude"] = a0
         data["output"] = {"periods": 1.0, "samples": 201}
-        peaks.append(np.max(np.abs(nonlinear.trace(case.from_dict(data)).w_star)))
+        peaks.append(np.max(np.abs(nonlinear.trace(casefile.from_dict(data)).w_star)))
     assert peaks[0] > 1.2 * peaks[1]
 
 
 # ----------------------------------------------------------------------------- MuJoCo
 def test_units_drag_conversion():
-    c = case.load("fig5_empty_nonlinear_drag")
+    c = casefile.load("fig5_empty_nonlinear_drag")
     p = c.physical
     v = np.array([-0.3, 0.01, 0.2])
     geo = units.model_drag(c, v, linear=False)  # true a0/L: the SI force in model units
@@ -174,7 +176,7 @@ def test_chain_drag_virtual_power():
 
     from icsi_pipette.models import pipette
 
-    c = case.load("fig5_empty_nonlinear_drag")
+    c = casefile.load("fig5_empty_nonlinear_drag")
     model = pipette.build_model(c, segments=8)
     assert model.opt.viscosity == 0.0  # the built-in linear drag is off
     data = mujoco.MjData(model)
@@ -204,7 +206,7 @@ def test_render_refuses():
     from icsi_pipette.renders import source
 
     with pytest.raises(PipetteError, match="nonlinear drag is not rendered"):
-        source.simulate_qpos(case.load("fig5_empty_nonlinear_drag"))
+        source.simulate_qpos(casefile.load("fig5_empty_nonlinear_drag"))
 
 
 # ----------------------------------------------------------------------------- CLI and study
@@ -213,7 +215,7 @@ def test_cli_groups_and_trace(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["kappa"] == 0.0 and out["drag"]["C2"] == pytest.approx(0.0075)
     assert 0 < out["drag"]["equivalent_c_at_base_velocity"] < 0.025
-    text = case.resolve("fig5_empty_nonlinear_drag").read_text().replace("samples = 3001", "samples = 101")
+    text = casefile.resolve("fig5_empty_nonlinear_drag").read_text().replace("samples = 3001", "samples = 101")
     path = tmp_path / "short.toml"
     path.write_text(text.replace("periods = 6.0", "periods = 0.5"))
     assert cli.main(["trace", str(path), "--method", "numeric", "--out", str(tmp_path / "t.csv")]) == 0

@@ -8,20 +8,20 @@ import pytest
 
 from icsi_pipette.compare import analytic, metrics, numeric
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import calibration, pipette
-from icsi_pipette.models import case as cases
+from icsi_pipette.models import casefile, chain
+from icsi_pipette.sim import chain_design, physics
 
 L, DO, DI = 1.1e-3, 10e-6, 8e-6  # the bundled cases' geometry
 
 
 def make(name, *, samples=601, **keys):
     """A bundled case with table__key = value overrides, read like a case file."""
-    data = cases.read_toml(cases.resolve(name))
+    data = casefile.read_toml(casefile.resolve(name))
     for k, v in keys.items():
         table, key = k.split("__")
         data.setdefault(table, {})[key] = v
     data.setdefault("output", {})["samples"] = samples
-    return cases.from_dict(data, name=name)
+    return casefile.from_dict(data, name=name)
 
 
 def omegas(ms):
@@ -162,7 +162,7 @@ def test_sweep_over_the_column_uses_the_fem_for_the_analytic_column(tmp_path):
 # ----------------------------------------------------------------------------- MuJoCo chain
 def test_profiled_chain_in_the_uniform_limit_is_the_plain_chain():
     c = make("fig5_mercury", fill__column_length=L)
-    a, b = pipette.plain_calibration(c.groups, 12, c.profile), pipette.plain_calibration(c.groups, 12)
+    a, b = chain_design.plain_calibration(c.groups, 12, c.profile), chain_design.plain_calibration(c.groups, 12)
     for f in ("length", "mass", "com", "inertia", "stiffness"):
         np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=1e-13, atol=1e-16)
 
@@ -175,7 +175,7 @@ def test_profiled_chain_frequencies_converge_as_n_squared():
     ref = omegas(numeric.modes(c, count=3))
     errs = []
     for n in (16, 32):
-        mass, stiff, _ = pipette.chain_matrices(pipette.plain_calibration(c.groups, n, c.profile), c.groups)
+        mass, stiff, _ = chain.chain_matrices(chain_design.plain_calibration(c.groups, n, c.profile), c.groups)
         w = np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(mass, stiff)).real))[:3]
         errs.append(np.abs(w / ref - 1))
     order = np.log2(errs[0] / errs[1])
@@ -189,13 +189,13 @@ def test_in_engine_drag_is_c_per_unit_length():
 
     c = make("fig5_mercury", fill__column_length=0.5 * L, pipette__tip_outer_diameter=5e-6,
              pipette__tip_inner_diameter=4e-6)
-    model = run.locked_model(c, segments=8)
+    model = run.locked_model(c, segments=8).model.ptr
     data = mujoco.MjData(model)
     data.qvel[:] = np.random.default_rng(1).standard_normal(model.nv)
     mujoco.mj_forward(model, data)
-    des = pipette.design(c, segments=8)
+    des = chain_design.design(c, segments=8)
     c_model = 1.5 * math.pi * model.opt.viscosity
-    _, _, drag = pipette.chain_matrices(des.calibration, c.groups, damping=c_model)
+    _, _, drag = chain.chain_matrices(des.calibration, c.groups, damping=c_model)
     np.testing.assert_allclose(data.qfrc_fluid, -drag @ data.qvel, rtol=1e-9, atol=1e-12 * np.abs(drag).max())
 
 
@@ -210,9 +210,9 @@ def test_mujoco_trace_matches_the_fem_for_a_partial_column():
     ref = numeric.trace(c)
     tr = run.trace(c, segments=16, linear=True, progress=False)
     assert tr.meta["calibration"] == "spectrum(m=8)"
-    des = pipette.design(c, segments=16)
-    plain = dataclasses.replace(des, calibration=pipette.plain_calibration(c.groups, 16, c.profile))
-    pl = run.simulate(c, model=pipette.build_model(c, design=plain), linear=True, progress=False)
+    des = chain_design.design(c, segments=16)
+    plain = dataclasses.replace(des, calibration=chain_design.plain_calibration(c.groups, 16, c.profile))
+    pl = run.simulate(c, ph=physics.load(c, plain), linear=True, progress=False)
     e_spec = metrics.compare(ref, tr)["e_max"]
     e_plain = float(np.max(np.abs(pl.w_star[:, 0] - ref.w_star)) / np.max(np.abs(ref.w_star)))
     assert e_spec < 2e-3 and e_plain > 10 * e_spec, (e_spec, e_plain)
@@ -222,9 +222,9 @@ def test_calibration_cache_keys_on_the_profile():
     a = make("fig5_mercury", fill__column_length=0.5 * L)
     b = make("fig5_mercury", fill__column_length=0.7 * L)
     assert a.groups == b.groups
-    ca, cb = pipette.calibration(a.groups, 8, 1e-3, a.profile), pipette.calibration(b.groups, 8, 1e-3, b.profile)
+    ca, cb = chain_design.chain_calibration(a.groups, 8, 1e-3, a.profile), chain_design.chain_calibration(b.groups, 8, 1e-3, b.profile)
     assert not np.allclose(ca.mass, cb.mass)
-    assert calibration.profiled_rods(a.profile, 8)[1].sum() == pytest.approx(a.profile.as_dict()["mass_total"])
+    assert chain.profiled_rods(a.profile, 8)[1].sum() == pytest.approx(a.profile.as_dict()["mass_total"])
 
 
 # ----------------------------------------------------------------------------- study

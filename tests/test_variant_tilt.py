@@ -10,7 +10,8 @@ import pytest
 from icsi_pipette import cli
 from icsi_pipette.compare import analytic, numeric, study_tilt, tilt
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import case, pipette
+from icsi_pipette.models import casefile
+from icsi_pipette.models import pipette
 from icsi_pipette.sim import run
 
 K_L = 0.45  # the bundled fig6 cases' k_L [N/m]
@@ -26,7 +27,7 @@ def _err(**tables):
 
 # ------------------------------------------------------------------------------ case keys
 def test_absent_keys_leave_the_planar_case():
-    c = case.load("fig6_empty")
+    c = casefile.load("fig6_empty")
     assert c.tilt is None
     t = tilt.variant("fig6_empty", membrane={"tilt_deg": 30.0, "tilt_azimuth_deg": 45.0})
     # the follower part of the normal force: zeta uses T cos(alpha)
@@ -60,22 +61,22 @@ def test_refused_combinations():
     assert free.tilt.out_of_plane == 0.5
     with pytest.raises(CaseError, match="needs contact = spring"):
         tilt.variant("fig5_empty", membrane={"tilt_deg": 10.0, "tilt_azimuth_deg": 0.0})
-    data = case.read_toml(case.resolve("fig6_empty"))
+    data = casefile.read_toml(casefile.resolve("fig6_empty"))
     data["excitation"]["out_of_plane"] = 0.1
     data["holder"] = {}
     with pytest.raises(CaseError, match=r"\[holder\]: not supported together"):
-        case.from_dict(data)
+        casefile.from_dict(data)
 
 
 def test_planar_entry_points_refuse_a_3d_case():
     c = tilt.variant("fig6_empty", membrane=COUPLED, output=SHORT)
     from icsi_pipette.models import scene
-    from icsi_pipette.sim import compare
+    from icsi_pipette.sim import comparison
 
     for call in (lambda: analytic.profiles(c, [1.0]), lambda: analytic.spectrum(c), lambda: analytic.modes(c),
                  lambda: analytic.shear_force(c), lambda: numeric.modes(c), lambda: numeric.profiles(c, [1.0]),
                  lambda: run.modes(c), lambda: run.profiles(c, [1.0]), lambda: run.shear_force(c),
-                 lambda: compare.compare_case(c), lambda: pipette.design(c), lambda: scene.build_scene_spec(c)):
+                 lambda: comparison.compare_case(c), lambda: pipette.design(c), lambda: scene.build_scene_spec(c)):
         with pytest.raises(PipetteError, match="3D case"):
             call()
     pinned = tilt.variant("fig6_empty", membrane={"contact": "pinned"}, excitation={"out_of_plane": 0.1})
@@ -99,7 +100,7 @@ def test_3d_model_is_named_and_exports(tmp_path):
 
 # ------------------------------------------------------------------------------ reference
 def test_reference_reduces_exactly_to_the_planar_solution():
-    c0 = case.load("fig6_empty").replace(periods=2.0, samples=1001)
+    c0 = casefile.load("fig6_empty").replace(periods=2.0, samples=1001)
     c = tilt.variant("fig6_empty", membrane={"tilt_deg": 0.0}, output=SHORT)
     r = tilt.solve(c, [1.0])
     # the same solver on the same groups and base: bit-identical, and no out-of-plane motion
@@ -143,7 +144,7 @@ def test_analytic_and_numeric_references_agree():
 
 # ------------------------------------------------------------------------------ 3D chain
 def test_3d_chain_reduces_to_the_planar_chain_and_is_isotropic():
-    c0 = case.load("fig6_empty").replace(periods=2.0, samples=1001)
+    c0 = casefile.load("fig6_empty").replace(periods=2.0, samples=1001)
     planar = run.trace(c0, linear=True)
     peak = np.max(np.abs(planar.w_star))
     same = run.trace(tilt.variant("fig6_empty", membrane={"tilt_deg": 0.0}, output=SHORT), linear=True)
@@ -177,18 +178,18 @@ def test_3d_chain_matches_the_reference_on_a_coupled_case():
 
 
 def test_trace_cli_writes_the_out_of_plane_columns(tmp_path, capsys):
-    text = case.resolve("fig6_empty").read_text()
+    text = casefile.resolve("fig6_empty").read_text()
     text = text.replace("[membrane]\n", "[membrane]\ntilt_deg = 30.0\ntilt_azimuth_deg = 45.0\nnormal_stiffness = 2.25\n")
     text = text.replace("periods = 6.0", "periods = 2.0").replace("samples = 3001", "samples = 1001")
     (tmp_path / "c.toml").write_text(text)
     out = tmp_path / "t.csv"
     assert cli.main(["trace", str(tmp_path / "c.toml"), "--method", "analytic", "--out", str(out)]) == 0
     meta = json.loads(capsys.readouterr().out)
-    from icsi_pipette.trace import read_csv
+    from icsi_pipette.io import read_csv
 
     cols = read_csv(out)
     assert {"w_star", "w_z_star", "w_m", "w_z_m"} <= set(cols)
-    r = tilt.solve(case.load(tmp_path / "c.toml"), [1.0])
+    r = tilt.solve(casefile.load(tmp_path / "c.toml"), [1.0])
     assert np.allclose(cols["w_z_star"], r["w_z"][:, 0], rtol=0, atol=1e-9)  # CSV digits
     assert meta["reference"] == "principal axes, analytic"
 

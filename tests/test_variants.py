@@ -5,8 +5,7 @@ import tomllib
 import pytest
 
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models import case
-
+from icsi_pipette.models import casefile
 TAPER = {"pipette": {"tip_outer_diameter": 6e-6, "tip_inner_diameter": 4.8e-6}}
 COLUMN = {"fill": {"column_length": 0.5e-3}}
 DRAG = {"medium": {"drag": "nonlinear", "damping": 0.0}}
@@ -15,13 +14,13 @@ ORBIT = {"excitation": {"out_of_plane": 0.2}}
 
 
 def _case(*mods, base="fig6_mercury", **output):
-    d = tomllib.loads((case.bundled_dir() / f"{base}.toml").read_text())
+    d = tomllib.loads((casefile.bundled_dir() / f"{base}.toml").read_text())
     for mod in mods:
         for table, values in mod.items():
             d.setdefault(table, {}).update(values)
     if output:
         d["output"] = output
-    return case.from_dict(d, name="combo")
+    return casefile.from_dict(d, name="combo")
 
 
 @pytest.mark.parametrize("mods, field", [
@@ -40,10 +39,10 @@ def test_each_variant_alone_is_accepted(mods):
 
 
 def test_compare_uses_the_fem_reference_for_nonlinear_drag():
-    from icsi_pipette.sim import compare
+    from icsi_pipette.sim import comparison
 
     c = _case(base="fig5_mercury_nonlinear_drag", periods=2.0, samples=1001)
-    r = compare.compare_case(c)
+    r = comparison.compare_case(c)
     assert r["reference"] == "numeric" and "numeric" in r and "analytic" not in r
     # default fidelity (geometric kinematics) vs the FE reference (linear PDE): 0.28 % measured;
     # the chain's large-rotation effect alone is up to 0.74 % of the peak (docs/MUJOCO.md)

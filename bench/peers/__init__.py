@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from icsi_pipette.models.case import Case
+from icsi_pipette.models.params import Case
 
 # The paper's geometry, used for group-only (`_scaled`) cases: radius and amplitude only.
 NOMINAL_LENGTH = 1.1e-3  # m

@@ -25,8 +25,8 @@ import time
 import numpy as np
 
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models.case import Case
-from icsi_pipette.trace import Trace
+from icsi_pipette.models.params import Case
+from icsi_pipette.results import Trace
 
 from . import geometry
 

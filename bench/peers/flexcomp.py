@@ -35,8 +35,8 @@ import mujoco
 import numpy as np
 
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models.case import Case
-from icsi_pipette.trace import Trace
+from icsi_pipette.models.params import Case
+from icsi_pipette.results import Trace
 
 from . import geometry
 

@@ -41,9 +41,12 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
+from icsi_pipette.compare import numeric
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models.case import Groups, Profile
-from icsi_pipette.roots import bracketed_roots
+from icsi_pipette.models.chain import ChainCalibration, profiled_rods, profiled_stiffness, rods
+from icsi_pipette.models.params import Groups, Profile
+from icsi_pipette.models.spectrum import beam_modes, beam_static_gain
+from icsi_pipette.sim.euler import euler_drag, prewarp, stable_timestep
 
 METHODS = ("spectrum", "plain")
 FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
@@ -59,145 +62,12 @@ PROFILE_MATCH_MAX = 16
 # constraint error (relative frequency) below which a Newton iteration that stops halving has reached
 # the eigenvalues' round-off (1e-12..3e-11 on the Fig. 7 chains); calibrate's default tolerance too
 ROUNDOFF = 1e-9
-_U_AXIAL = 0.26834  # root of 2u + sqrt(1 - u^2) = 1.5: the axial inertia giving the box mean side h/2
 
 
 # ------------------------------------------------------------------------------ result
-@dataclasses.dataclass(frozen=True)
-class ChainCalibration:
-    """Per-segment parameters of the chain in model units (length L = 1, time 1/f0, mass rhoA L).
-
-    segment_length, segment_mass, segment_com (COM distance from the proximal hinge),
-    segment_inertia (lateral, about the COM), axial_inertia (sets MuJoCo's inertia-box drag size),
-    joint_stiffness (hinge_i, hinge_0 = clamp): each (N,). viscosity: the opt.viscosity giving the
-    drag c = kappa_model per unit mass with density 0 (inertia-box model). kappa_model: the Euler-
-    corrected drag (1 - e^{-kappa dt}) / dt (kappa if timestep is None). timestep: the dt the
-    calibration is pre-warped for (None: continuous-time spectrum). integrator: the MuJoCo
-    integrator the pre-warp assumes. stable_timestep: the Euler stability limit of this chain.
-    target_omega: (m,) exact beam frequencies matched; model_omega: (m,) the chain's continuous
-    frequencies (pre-warped targets); participation_beam / participation_chain: (m,) tip
-    participations P_n (diagnostic). matched: m. residual: max relative constraint error.
-    """
-
-    segment_length: np.ndarray
-    segment_mass: np.ndarray
-    segment_com: np.ndarray
-    segment_inertia: np.ndarray
-    axial_inertia: np.ndarray
-    joint_stiffness: np.ndarray
-    viscosity: float
-    kappa_model: float
-    timestep: float | None
-    integrator: str
-    stable_timestep: float
-    target_omega: np.ndarray
-    model_omega: np.ndarray
-    participation_beam: np.ndarray
-    participation_chain: np.ndarray
-    static_gain: tuple[float, float]  # (beam, chain) tip / base at zero frequency
-    matched: int
-    residual: float
-    method: str
-    notes: str = ""
-
-    @property
-    def segments(self) -> int:
-        return len(self.segment_length)
-
-    @property
-    def source(self) -> str:  # the name models/pipette.py shows in Trace.meta
-        return f"{self.method}(m={self.matched})" if self.method == "spectrum" else self.method
 
 
 # ------------------------------------------------------------------------------ exact beam
-def _bc_matrix(mu, g: Groups) -> tuple[np.ndarray, np.ndarray]:
-    """4x4 boundary rows of lam X'''' + zeta X'' + mu X = 0 on the bounded basis
-    (e^{-ax}, e^{a(x-1)}, cos bx, sin bx), rows X(0), X'(0), X''(1), tip; and the row X(1) (4,).
-    An array mu (K,) gives (K, 4, 4) and (K, 4): a whole frequency scan in one call."""
-    lam, zeta = g.lam, g.zeta
-    mu = np.asarray(mu, float)
-    disc = np.sqrt(zeta * zeta - 4.0 * lam * mu)
-    a = np.sqrt(np.maximum(-zeta + disc, 0.0) / (2.0 * lam))
-    b = np.sqrt((zeta + disc) / (2.0 * lam))
-
-    # the basis and its derivatives at x = 0 and 1 need one exp, one cos and one sin; the rows are
-    # written in place (np.stack's overhead dominated the root refinement's small batches)
-    e, c, s = np.exp(-a), np.cos(b), np.sin(b)
-    a2, b2 = a * a, b * b
-    rows = np.empty(a.shape + (4, 4))
-    rows[..., 0, :] = 1.0, 0.0, 1.0, 0.0  # X(0), then X(0)[1] = e below
-    rows[..., 0, 1] = e
-    rows[..., 1, 0], rows[..., 1, 1], rows[..., 1, 2], rows[..., 1, 3] = -a, a * e, 0.0, b  # X'(0)
-    rows[..., 2, 0], rows[..., 2, 1], rows[..., 2, 2], rows[..., 2, 3] = a2 * e, a2, -b2 * c, -b2 * s  # X''(1)
-    x1 = np.empty(a.shape + (4,))
-    x1[..., 0], x1[..., 1], x1[..., 2], x1[..., 3] = e, 1.0, c, s  # X(1)
-    if g.tip == "pinned":
-        rows[..., 3, :] = x1
-    else:  # X'''(1), minus phi X(1) for the spring
-        a3, b3 = a2 * a, b2 * b
-        rows[..., 3, 0], rows[..., 3, 1], rows[..., 3, 2], rows[..., 3, 3] = -a3 * e, a3, b3 * s, -b3 * c
-        if g.tip == "spring":
-            rows[..., 3, :] -= g.phi * x1
-    return rows, x1
-
-
-def _transfer(mu: np.ndarray, g: Groups) -> np.ndarray:
-    """Tip / base H(mu) (K,) of the beam at each mu (K,) (mu = s^2 + kappa s, real; mu < 0 between
-    resonances)."""
-    a, r1 = _bc_matrix(mu, g)
-    rhs = np.zeros(a.shape[:-1] + (1,))
-    rhs[..., 0, 0] = 1.0
-    return np.einsum("ki,ki->k", r1, np.linalg.solve(a, rhs)[..., 0])
-
-
-def beam_static_gain(g: Groups) -> float:
-    """H(0): tip deflection per unit static base offset (1 free, 0 pinned, 3/(3 + phi) spring, zeta = 0)."""
-    if g.tip == "free":
-        return 1.0
-    if g.tip == "pinned":
-        return 0.0
-    beta = math.sqrt(g.zeta / g.lam)
-
-    def rows(x: float) -> np.ndarray:  # basis 1, x, and cos/sin(beta x) (zeta > 0) or x^2, x^3
-        if beta > 0:
-            c, s = math.cos(beta * x), math.sin(beta * x)
-            return np.array([[1, x, c, s], [0, 1, -beta * s, beta * c],
-                             [0, 0, -beta**2 * c, -beta**2 * s], [0, 0, beta**3 * s, -beta**3 * c]])
-        return np.array([[1, x, x * x, x**3], [0, 1, 2 * x, 3 * x * x], [0, 0, 2, 6 * x], [0, 0, 0, 6]], float)
-
-    r0, r1 = rows(0.0), rows(1.0)
-    a = np.array([r0[0], r0[1], r1[2], r1[3] - g.phi * r1[0]])
-    return float(r1[0] @ np.linalg.solve(a, np.array([1.0, 0.0, 0.0, 0.0])))
-
-
-@functools.lru_cache(maxsize=128)
-def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """The beam's first `count` clamped-base frequencies omega_n (undamped part; damping kappa only
-    shifts s) and tip participations P_n (for pinned: zeros). Returns two (count,) arrays.
-
-    Raises PipetteError when zeta is beyond the flutter/buckling load (fewer real roots)."""
-    def det(om: np.ndarray) -> np.ndarray:
-        return np.linalg.det(_bc_matrix(-om * om, g)[0])
-
-    k = np.arange(0.05, (count + 2.5) * math.pi, 0.02)  # wavenumbers; roots ~ pi apart
-    oms = math.sqrt(g.lam) * k**2
-    d = det(oms)  # the whole scan in one batched call
-    idx = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
-    # the n-th root lies below (n + 1/4) pi for every tip (free (n - 1/2) pi ... pinned (n + 1/4) pi);
-    # past flutter modes 1 and 2 leave the real axis and the count below (count + 0.35) pi falls short
-    idx = idx[k[idx] < (count + 0.35) * math.pi]
-    if len(idx) < count:
-        raise PipetteError(f"zeta = {g.zeta:g}: the beam has fewer than {count} real modes (beyond the "
-                           f"flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
-    om = bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1])
-    p = np.zeros(count)
-    if g.tip != "pinned":  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
-        mu0, dm = -om * om, 1e-5 * om * om
-        d_inv = (1 / _transfer(mu0 + dm, g) - 1 / _transfer(mu0 - dm, g)) / (2 * dm)
-        p = 1.0 / d_inv / (om * om)
-    om.setflags(write=False)
-    p.setflags(write=False)
-    return om, p
 
 
 # ------------------------------------------------------------------------------ linear chain
@@ -296,35 +166,6 @@ def chain_static_gain(ch: LinearChain) -> float:
 
 
 # ------------------------------------------------------------------------------ time step
-def euler_drag(kappa: float, dt: float | None) -> float:
-    """kappa_m with 1 - kappa_m dt = exp(-kappa dt) (explicit Euler drag decays exactly per step)."""
-    if dt is None or kappa == 0.0:
-        return float(kappa)
-    return float(-math.expm1(-kappa * dt) / dt)
-
-
-def prewarp(omega: np.ndarray, kappa: float, dt: float | None) -> np.ndarray:
-    """Continuous model frequencies W (same shape) whose semi-implicit Euler roots (explicit drag
-    euler_drag(kappa, dt)) equal exp(s dt) of the exact modes s = -kappa/2 +- sqrt(kappa^2/4 - omega^2)."""
-    omega = np.asarray(omega, float)
-    if dt is None:
-        return omega.copy()
-    km = euler_drag(kappa, dt)
-    disc = omega**2 - kappa**2 / 4
-    wd = np.sqrt(np.abs(disc))
-    c = np.where(disc >= 0, np.cos(wd * dt), np.cosh(wd * dt))
-    w2 = (2.0 - km * dt - 2.0 * math.exp(-kappa * dt / 2) * c) / dt**2
-    return np.sqrt(w2)
-
-
-def euler_roots(omega: float, kappa_m: float, dt: float) -> np.ndarray:
-    """The two roots (complex) of semi-implicit Euler's modal map for frequency omega, drag kappa_m."""
-    return np.roots([1.0, -(2.0 - kappa_m * dt - omega**2 * dt**2), 1.0 - kappa_m * dt])
-
-
-def stable_timestep(omega_max: float, kappa_m: float) -> float:
-    """Largest dt with omega_max^2 dt^2 + 2 kappa_m dt < 4 (both Euler roots inside the unit circle)."""
-    return float((-kappa_m + math.sqrt(kappa_m**2 + 4 * omega_max**2)) / omega_max**2)
 
 
 # ------------------------------------------------------------------------------ calibration
@@ -559,59 +400,13 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
     if timestep is not None and timestep >= dt_stable:
         notes.append(f"timestep {timestep:g} is above the Euler stability limit {dt_stable:.4g} of this chain")
     mass = h.copy()
-    inertia = mass * h**2 / 12
-    # drag: force 3 pi mu d v = kappa_m m v and torque pi mu d^3 w = kappa_m I w  <=>  d = h/2, mu = 2 kappa_m/(3 pi)
-    axial = mass * (_U_AXIAL * h) ** 2 / 6
-    return ChainCalibration(
-        segment_length=h, segment_mass=mass, segment_com=h / 2, segment_inertia=inertia, axial_inertia=axial,
-        joint_stiffness=k, viscosity=2.0 * km / (3.0 * math.pi), kappa_model=km, timestep=timestep,
-        integrator="Euler", stable_timestep=dt_stable, target_omega=np.asarray(omega_beam),
-        model_omega=om_chain[:m], participation_beam=np.asarray(p_beam), participation_chain=p_chain[:m],
-        static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err, method=method,
-        notes="; ".join(notes))
+    return rods(h, mass, h / 2, mass * h**2 / 12, k, source=_source(method, m), method=method, timestep=timestep,
+                kappa_model=km, stable_timestep=dt_stable, target_omega=np.asarray(omega_beam),
+                model_omega=om_chain[:m], participation_beam=np.asarray(p_beam), participation_chain=p_chain[:m],
+                static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err, notes="; ".join(notes))
 
 
 # ------------------------------------------------------------------------------ profiled section
-def profiled_rods(profile: Profile, segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Rigid segments of a profiled beam (docs/variants/profile.md): ends at Profile.nodes (a joint at
-    the column end), and per segment the exact mass int m, COM (from its proximal end) and lateral
-    inertia about the COM int m (x - x_c)^2 (m is quadratic between the ends: 3 Gauss points are exact).
-    Returns (length, mass, com, inertia), each (N,)."""
-    x = profile.nodes(segments)
-    xg, wg = np.polynomial.legendre.leggauss(3)
-    a, b = x[:-1, None], x[1:, None]
-    xq = a + (b - a) * (xg + 1) / 2
-    wq = (b - a) / 2 * wg * profile.m(xq)
-    mass = wq.sum(axis=1)
-    xc = (wq * xq).sum(axis=1) / mass
-    inertia = (wq * (xq - xc[:, None]) ** 2).sum(axis=1)
-    return np.diff(x), mass, xc - x[:-1], inertia
-
-
-def profiled_stiffness(g: Groups, profile: Profile, length: np.ndarray) -> np.ndarray:
-    """Hinge stiffness from the flexibility of the span each hinge stands for: k_i = 1 / int dx / (lam e)
-    between the midpoints of segments i - 1 and i, the clamp over [0, h_0 / 2] (lam / h and 2 lam / h
-    for a uniform beam, the plain chain's O(N^-2) choice). 1/e is smooth: 8 Gauss points per half span."""
-    s = np.concatenate([[0.0], np.cumsum(length)])
-    mid = (s[:-1] + s[1:]) / 2
-    lo = np.concatenate([[0.0], mid[:-1]])
-    xg, wg = np.polynomial.legendre.leggauss(8)
-
-    def flex(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        xq = a[:, None] + (b - a)[:, None] * (xg + 1) / 2
-        return ((b - a)[:, None] / 2 * wg / (g.lam * profile.e(xq))).sum(axis=1)
-
-    return 1.0 / (flex(lo, s[:-1]) + flex(s[:-1], mid))
-
-
-def _axial_inertia(mass: np.ndarray, inertia: np.ndarray, diameter: np.ndarray) -> np.ndarray:
-    """Axial inertia giving MuJoCo's inertia box the mean side `diameter` (pipette.axial_inertia_for)."""
-    ell = np.sqrt(12 * inertia / mass)
-    r = np.clip(3 * diameter / ell, 1.0, math.sqrt(5.0))
-    u = (2 * r - np.sqrt(4 * r * r - 5 * (r * r - 1))) / 5
-    return mass * (u * ell) ** 2 / 6
-
-
 def fem_modes(g: Groups, profile: Profile, count: int) -> tuple[np.ndarray, np.ndarray, float]:
     """The profiled beam's first `count` frequencies omega_n and tip participations P_n, and its
     static tip gain H(0), from the FEM (compare/numeric.py, default resolution; frequencies to ~1e-12).
@@ -619,8 +414,6 @@ def fem_modes(g: Groups, profile: Profile, count: int) -> tuple[np.ndarray, np.n
     FEM: M q'' + K q = -m0 b'' - k0 b, tip = r0 b + r q; with right/left modes phi_n, psi_n the
     residue of H(mu) = r0 - r (K + mu M)^-1 (mu m0 + k0) at mu = -omega_n^2 gives
     P_n = (r phi_n) psi_n^T (omega_n^2 m0 - k0) / (psi_n^T M phi_n omega_n^2) (as chain_modes)."""
-    from icsi_pipette.compare import numeric
-
     d = numeric.assemble(g, numeric.DEFAULT_ELEMENTS, numeric.DEFAULT_DEGREE, profile)
     while len(d.free) < 3 * count:
         d = numeric.assemble(g, 2 * d.elements, d.degree, profile)
@@ -672,14 +465,16 @@ def calibrate_profiled(groups: Groups, profile: Profile, segments: int, timestep
         notes.append("fell back to the profiled plain stiffness")
     ch = dataclasses.replace(base, stiffness=base.stiffness + np.diag(k))
     om_chain, p_chain = chain_modes(ch)
-    return ChainCalibration(
-        segment_length=h, segment_mass=mass, segment_com=com, segment_inertia=inertia,
-        axial_inertia=_axial_inertia(mass, inertia, h / 2),
-        joint_stiffness=k, viscosity=2.0 * km / (3.0 * math.pi), kappa_model=km, timestep=timestep,
-        integrator="Euler", stable_timestep=stable_timestep(float(om_chain.max()), km),
-        target_omega=om_fem[:m], model_omega=om_chain[:m], participation_beam=p_fem[:m],
-        participation_chain=p_chain[:m], static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err,
-        method=method, notes="; ".join(notes + ["profiled section: FEM targets"]))
+    return rods(h, mass, com, inertia, k, source=_source(method, m), method=method, timestep=timestep,
+                kappa_model=km, stable_timestep=stable_timestep(float(om_chain.max()), km), target_omega=om_fem[:m],
+                model_omega=om_chain[:m], participation_beam=p_fem[:m], participation_chain=p_chain[:m],
+                static_gain=(g_static, chain_static_gain(ch)), matched=m, residual=err,
+                notes="; ".join(notes + ["profiled section: FEM targets"]))
+
+
+def _source(method: str, matched: int) -> str:
+    """The calibration's name in Trace.meta."""
+    return f"{method}(m={matched})" if method == "spectrum" else method
 
 
 def stiff_spring_segments(groups: Groups) -> int:
@@ -700,6 +495,9 @@ def stiff_spring_segments(groups: Groups) -> int:
 
 
 # ------------------------------------------------------------------------------ linear replica
+
+
+# ------------------------------------------------------------------------------ linear replica
 def euler_tip(cal: ChainCalibration, groups: Groups, base, t_out: np.ndarray) -> np.ndarray:
     """Tip trace (len(t_out),) of the LINEARISED calibrated chain stepped exactly as MuJoCo's
     semi-implicit Euler steps it (explicit stiffness and drag kappa_model), the holder following
@@ -714,8 +512,7 @@ def euler_tip(cal: ChainCalibration, groups: Groups, base, t_out: np.ndarray) ->
     sub = int(round(dto / dt))
     if sub < 1 or abs(sub * dt - dto) > 1e-9 * dto:
         raise CaseError(f"euler_tip: output spacing {dto:g} is not a multiple of timestep {dt:g}")
-    ch = linear_chain(groups, cal.segment_length, cal.joint_stiffness, mass=cal.segment_mass,
-                      com=cal.segment_com, inertia=cal.segment_inertia)
+    ch = linear_chain(groups, cal.length, cal.stiffness, mass=cal.mass, com=cal.com, inertia=cal.inertia)
     if ch.null is not None:
         raise CaseError("euler_tip: pinned tips are not replicated (the tip is held at 0)")
     steps = sub * (len(t_out) - 1)

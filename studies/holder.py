@@ -1,6 +1,6 @@
 """The holder study (docs/HOLDER.md): figures docs/img/holder_*.png and a JSON summary.
 
-    python -m icsi_pipette.compare.holder_study --out docs/img      # or: pipette holder-study
+    python -m icsi_pipette.studies.holder --out docs/img      # or: pipette holder-study
 
 (1) negligible pipette: the shoulder is the decaying sine; (2) the prescribed-base assumption
 against the holder-to-tip mass ratio, with the tip's first resonance away from and at f0;
@@ -20,7 +20,8 @@ import tomllib
 
 import numpy as np
 
-from icsi_pipette.models import case as cases
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case, Pulse
 from icsi_pipette.sim import holder as sim_holder
 
 RATIOS = tuple(float(10**k) for k in np.arange(1.0, 6.01, 0.5))  # 1e1 .. 1e6
@@ -29,7 +30,7 @@ SHAPES = ("rectangular", "half_sine", "gaussian")
 K1 = 1.8751040687119611  # first cantilever wavenumber: omega_1 = sqrt(lam) K1^2
 
 
-def resonant(c: cases.Case) -> cases.Case:
+def resonant(c: Case) -> Case:
     """c with lam tuned so that the free tip's first mode sits at f0 (omega_1* = 2 pi)."""
     lam = (2 * math.pi / K1**2) ** 2
     return c.replace(groups=dataclasses.replace(c.groups, lam=lam), name=f"{c.name}_resonant")
@@ -38,22 +39,22 @@ def resonant(c: cases.Case) -> cases.Case:
 DEFAULT_PULSE_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury")
 
 
-def with_defaults(name: str) -> cases.Case:
+def with_defaults(name: str) -> Case:
     """The bundled physical case with empty [holder] and [pulse] tables: the documented defaults."""
-    path = cases.resolve(name)
+    path = casefile.resolve(name)
     data = tomllib.loads(path.read_text()) | {"holder": {}, "pulse": {}}
-    return cases.from_dict(data, where=str(path), name=name, base_dir=path.parent)
+    return casefile.from_dict(data, where=str(path), name=name, base_dir=path.parent)
 
 
-def study_cases() -> list[cases.Case]:
-    m4, m5 = cases.load("fig4_mercury"), cases.load("fig5_mercury")
-    return [m5, m4, cases.load("fig5_empty"), cases.load("fig4_empty"), resonant(m5), resonant(m4)]
+def study_cases() -> list[Case]:
+    m4, m5 = casefile.load("fig4_mercury"), casefile.load("fig5_mercury")
+    return [m5, m4, casefile.load("fig5_empty"), casefile.load("fig4_empty"), resonant(m5), resonant(m4)]
 
 
 def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
     """All the study's numbers and the traces the figures draw (plain lists/arrays)."""
     t0 = time.perf_counter()
-    m5 = cases.load("fig5_mercury")
+    m5 = casefile.load("fig5_mercury")
     out: dict = {"cases": {}, "traces": {}}
     # (1) negligible pipette, ideal impulse and the default pulse (half-sine, f0 x 10 us)
     shoulder = {}
@@ -104,7 +105,7 @@ def summary(data: dict) -> dict:
 
 
 def _save(fig, path: str | pathlib.Path) -> None:
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     import matplotlib.pyplot as plt
 
@@ -123,7 +124,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     files = []
 
     fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
-    m5 = cases.load("fig5_mercury")
+    m5 = casefile.load("fig5_mercury")
     for label, v in data["shoulder"].items():
         t = v["t_star"]
         ideal = m5.base(t - v["t0"]) * (t >= v["t0"])
@@ -182,7 +183,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
     for shape in SHAPES:
         rows = [r for r in data["pulse"] if r["shape"] == shape]
         w = np.array([r["width_periods"] for r in rows])
-        f = np.array([holder_mod.spectral_factor(cases.Pulse(shape=shape, width_star=x, repetition_star=1e-3,
+        f = np.array([holder_mod.spectral_factor(Pulse(shape=shape, width_star=x, repetition_star=1e-3,
                                                              amplitude_star=1.0), s) for x in fine])
         (line,) = ax[0].plot(w, [r["gain"] for r in rows], "o", ms=4, label=f"{shape} (MuJoCo)")
         ax[0].plot(fine, np.abs(f), "-", color=line.get_color(), lw=1)
@@ -201,7 +202,7 @@ def plot(data: dict, out_dir: str | pathlib.Path) -> list[str]:
 
 def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | None = None) -> dict:
     """Compute, plot into out_dir, and write the JSON summary (default out_dir/holder_summary.json)."""
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     data = compute()
     files = plot(data, out_dir)

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from icsi_pipette.compare import metrics, nonlinear, numeric
-from icsi_pipette.models import case as case_mod
-from icsi_pipette.models.case import Case
-from icsi_pipette.trace import atomic_write
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
+from icsi_pipette.io import atomic_write
 
 CASES = ("fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury")
 DIAMETERS = {"D = 15 um (eq. 15)": 15e-6, "D = 10 um (tip)": 10e-6}
@@ -33,8 +33,8 @@ def drag_case(name: str, *, diameter: float | None, amplitude: float | None = No
               periods: float | None = None, samples: int | None = None) -> Case:
     """Bundled case `name` with medium.drag = nonlinear (diameter None: linear, as bundled), a0 and
     the output grid optionally replaced."""
-    path = case_mod.resolve(name)
-    data = case_mod.read_toml(path)
+    path = casefile.resolve(name)
+    data = casefile.read_toml(path)
     if diameter is not None:
         data["medium"] = {"drag": "nonlinear", "drag_diameter": diameter}
     if amplitude is not None:
@@ -44,7 +44,7 @@ def drag_case(name: str, *, diameter: float | None, amplitude: float | None = No
         out["periods"] = periods
     if samples is not None:
         out["samples"] = samples
-    return case_mod.from_dict(data, where=str(path), name=name + ("_nonlinear" if diameter else ""))
+    return casefile.from_dict(data, where=str(path), name=name + ("_nonlinear" if diameter else ""))
 
 
 def _peak(tr) -> float:
@@ -129,7 +129,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     # MuJoCo vs the FE reference
     from icsi_pipette.sim import run as mj_run
 
-    mj_case = case_mod.load("fig5_empty_nonlinear_drag")
+    mj_case = casefile.load("fig5_empty_nonlinear_drag")
     if quick:
         mj_case = mj_case.replace(periods=1.0, samples=201)
     ref = nonlinear.trace(mj_case, **res)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
-from icsi_pipette.trace import atomic_write
+from icsi_pipette.io import atomic_write
 
 LABELS = {
     "F_s_max_N": "max shear force $F_{s,max}$ [uN]",

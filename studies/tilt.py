@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from icsi_pipette.compare import analytic, tilt
-from icsi_pipette.models import case as case_mod
-from icsi_pipette.models.case import Case
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
 
 FILLS = ("empty", "mercury")
 ALPHAS = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
@@ -32,7 +32,7 @@ QUICK_OUTPUT = {"periods": 2.0, "samples": 1001}  # --quick: a third of the run,
 
 def _tilted(fill: str, alpha: float, ratio: float, output: dict | None) -> Case:
     base = f"fig6_{fill}"
-    k_l = case_mod.load(base).physical.stiffness
+    k_l = casefile.load(base).physical.stiffness
     return tilt.variant(base, membrane={"tilt_deg": alpha, "tilt_azimuth_deg": AZIMUTH, "normal_stiffness": ratio * k_l},
                         output=output)
 
@@ -101,7 +101,7 @@ def plot(data: dict[str, Any], path: pathlib.Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     fills, alphas = data["fills"], np.array(data["alphas"])
     fig, ax = plt.subplots(2, 3, figsize=(11, 6.5))

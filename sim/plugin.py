@@ -1,4 +1,4 @@
-"""The compiled drag: models/drag_plugin.c built once per machine and loaded into MuJoCo.
+"""The compiled drag: models/drag_plugin.c built once per machine and loaded into this process.
 
 MuJoCo's inertia-box fluid model computes one body Jacobian per segment (O(N^2) per step: 30-40 %
 of a step of the pipette chain). The pipette's drag is proportional to its mass (segment mass h,
@@ -11,6 +11,7 @@ and library inside the installed mujoco wheel, into a per-user cache keyed by th
 mujoco version and the compiler (ICSI_PIPETTE_CACHE, else $XDG_CACHE_HOME/icsi-pipette, else
 ~/.cache/icsi-pipette), written atomically. Without a compiler, or with ICSI_PIPETTE_NATIVE=0, the
 models keep the inertia-box drag (the same numbers, slower); `status()` says which and why.
+sim/physics.py asks `available()` when it loads a model; the spec edit is models/pipette.py's.
 """
 
 from __future__ import annotations
@@ -23,10 +24,13 @@ import subprocess
 import sys
 import tempfile
 
+from importlib import resources
+
 import mujoco
 
-PLUGIN = "icsi_pipette.drag"
-SOURCE = pathlib.Path(__file__).with_name("drag_plugin.c")
+from icsi_pipette.models import pipette
+
+SOURCE = pathlib.Path(str(resources.files("icsi_pipette.models") / "drag_plugin.c"))
 _state: dict[str, str | bool] = {}
 
 
@@ -102,18 +106,10 @@ def _probe() -> None:
     spec = mujoco.MjSpec()
     body = spec.worldbody.add_body(name="b", mass=1.0, inertia=[1.0, 1.0, 1.0])
     body.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE)
-    add(spec, kappa=2.0, exclude=())
+    pipette.add_plugin(spec, kappa=2.0, exclude=())
     model = spec.compile()
     data = mujoco.MjData(model)
     data.qvel[0] = 1.0
     mujoco.mj_forward(model, data)
     if abs(data.qfrc_passive[0] + 2.0) > 1e-12:
         raise OSError(f"the plugin's drag is {data.qfrc_passive[0]!r}, expected -2")
-
-
-def add(spec: mujoco.MjSpec, *, kappa: float, exclude: tuple[str, ...]) -> None:
-    """Plugin instance `fluid_drag` on `spec`: drag kappa x momentum, the root bodies `exclude`
-    (slide joints only) left out."""
-    spec.activate_plugin(PLUGIN)
-    inst = spec.add_plugin(name="fluid_drag", plugin_name=PLUGIN, active=True)
-    inst.config = {"kappa": repr(float(kappa)), "exclude": " ".join(exclude)}

@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 from typing import Sequence
 
-from icsi_pipette.trace import Trace, atomic_write
+from icsi_pipette.results import Trace
+
+from icsi_pipette.io import atomic_write
 
 STYLE = {"numeric": ("tab:blue", ":"), "mujoco": ("tab:red", "--")}
 

@@ -1,51 +1,17 @@
-"""The result every solver returns, and its SI output columns (converted by models/units.py)."""
+"""File output that never leaves half a file: atomic writes, CSV and NPZ columns, JSON and text."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import pathlib
 import tempfile
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
-from icsi_pipette.models import units
-from icsi_pipette.models.case import Case
 
-
-@dataclasses.dataclass(frozen=True)
-class Trace:
-    """Lateral deflection at one station x* along the tip.
-
-    t_star: (S,) times t* = f0 t; w_star: (S,) w(x*, t*) / a0; base_star: (S,) w*(0, t*) as
-    the solver realised it; meta: method-specific numbers (modes used, N, dt, tracking error...).
-    """
-
-    method: str
-    station: float
-    t_star: np.ndarray
-    w_star: np.ndarray
-    base_star: np.ndarray
-    meta: dict[str, Any] = dataclasses.field(default_factory=dict)
-    w_z_star: np.ndarray | None = None  # 3D cases (Case.tilt): out-of-plane deflection; w_star stays in-plane (y)
-
-    def columns(self, case: Case) -> dict[str, np.ndarray]:
-        """Named output columns: t_star, w_star, base_star, and for physical cases t_s, base_m, w_m;
-        3D cases add w_z_star (and w_z_m)."""
-        cols = {"t_star": self.t_star, "w_star": self.w_star, "base_star": self.base_star}
-        if self.w_z_star is not None:
-            cols["w_z_star"] = self.w_z_star
-        if case.physical is not None:
-            cols |= {"t_s": units.seconds(case, self.t_star), "base_m": units.metres(case, self.base_star),
-                     "w_m": units.metres(case, self.w_star)}
-            if self.w_z_star is not None:
-                cols["w_z_m"] = units.metres(case, self.w_z_star)
-        return cols
-
-
-def atomic_write(path: str | os.PathLike, write) -> None:
+def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
     """Write through a temporary file in the target folder, then rename: never half a file."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -60,6 +26,16 @@ def atomic_write(path: str | os.PathLike, write) -> None:
     except BaseException:
         pathlib.Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    """A text file, atomically."""
+    atomic_write(path, lambda tmp: pathlib.Path(tmp).write_text(text))
+
+
+def write_json(path: str | os.PathLike, data: Any) -> None:
+    """JSON (indented, numpy scalars as floats), atomically."""
+    write_text(path, json.dumps(data, indent=2, default=float) + "\n")
 
 
 def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray], comments: dict[str, Any] | None = None) -> None:
@@ -97,21 +73,3 @@ def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     names = lines[0].split(",")
     data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
     return {n: data[:, i] for i, n in enumerate(names)}
-
-
-@dataclasses.dataclass(frozen=True)
-class Mode:
-    """One natural mode: omega in rad per unit t*, damping ratio kappa / (2 omega)."""
-
-    n: int
-    omega: float
-    damping_ratio: float
-
-    @property
-    def state(self) -> str:
-        if abs(self.damping_ratio - 1.0) < 1e-9:  # kappa = 2 omega set on purpose, up to round-off
-            return "critical"
-        return "underdamped" if self.damping_ratio < 1.0 else "overdamped"
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"n": self.n, "omega_star": self.omega, "damping_ratio": self.damping_ratio, "damping": self.state}

@@ -16,7 +16,8 @@ import numpy as np
 
 from icsi_pipette.compare import metrics
 from icsi_pipette.compare import numeric
-from icsi_pipette.models import case as cases
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import Case
 from icsi_pipette.models import units
 
 FREE, SPRING = "fig5", "fig6"
@@ -25,18 +26,18 @@ OVERLAY_FRACTION = 0.5  # column_length / L of the MuJoCo overlay
 OVERLAY_TAPER = 0.5  # Do_tip / Do of the MuJoCo overlay
 
 
-def _case(name: str, *, quick: bool, pipette: dict | None = None, fill: dict | None = None) -> cases.Case:
+def _case(name: str, *, quick: bool, pipette: dict | None = None, fill: dict | None = None) -> Case:
     """A bundled case with [pipette]/[fill] keys added (validated by case.from_dict like a file)."""
-    path = cases.resolve(name)
-    data = cases.read_toml(path)
+    path = casefile.resolve(name)
+    data = casefile.read_toml(path)
     data.setdefault("pipette", {}).update(pipette or {})
     data.setdefault("fill", {}).update(fill or {})
     if quick:
         data.setdefault("output", {})["samples"] = 601
-    return cases.from_dict(data, where=str(path), name=name)
+    return casefile.from_dict(data, where=str(path), name=name)
 
 
-def _point(c: cases.Case, *, quick: bool) -> dict[str, Any]:
+def _point(c: Case, *, quick: bool) -> dict[str, Any]:
     """FEM numbers of one case: omega_1..3, peak |w*(1)|, and for a spring tip the peak F_s [N]."""
     res = {"elements": 4, "degree": 16} if quick else {}
     tr = numeric.trace(c, **res)
@@ -47,7 +48,7 @@ def _point(c: cases.Case, *, quick: bool) -> dict[str, Any]:
     return out
 
 
-def _overlay(c: cases.Case, *, quick: bool) -> dict[str, Any]:
+def _overlay(c: Case, *, quick: bool) -> dict[str, Any]:
     """MuJoCo (linear kinematics: the PDE's contract) against the FEM tip trace."""
     from icsi_pipette.sim import run
 
@@ -64,7 +65,7 @@ def _overlay(c: cases.Case, *, quick: bool) -> dict[str, Any]:
 def _save(fig, path: pathlib.Path) -> None:
     import matplotlib.pyplot as plt
 
-    from icsi_pipette.trace import atomic_write
+    from icsi_pipette.io import atomic_write
 
     fig.tight_layout()
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
@@ -103,7 +104,7 @@ def _plot(out: pathlib.Path, xlabel: str, series: dict[str, dict[str, list]], ov
     _save(fig, out)
 
 
-def _limit(c_profiled: cases.Case, c_uniform: cases.Case, *, analytic: bool) -> dict[str, float]:
+def _limit(c_profiled: Case, c_uniform: Case, *, analytic: bool) -> dict[str, float]:
     """How far a profiled case in its uniform limit is from the uniform case: e_max of the tip
     traces and the largest relative difference of omega_1..3 (reference: analytic or FEM)."""
     from icsi_pipette.compare import analytic as an
@@ -115,7 +116,7 @@ def _limit(c_profiled: cases.Case, c_uniform: cases.Case, *, analytic: bool) -> 
             "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}
 
 
-def _series(points: list[tuple[float, cases.Case]], *, quick: bool) -> dict[str, list]:
+def _series(points: list[tuple[float, Case]], *, quick: bool) -> dict[str, list]:
     """One curve of a study: x and _point's values per (x, case)."""
     s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
     for x, c in points:

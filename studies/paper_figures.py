@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette.models import case as cases
+from icsi_pipette.models import casefile
 from icsi_pipette.models import units
 
 FIG4_INSTANTS = (1.0, 1.125, 1.25, 1.375, 1.5, 1.625, 1.75)  # Fig. 4(a-b): "t* = 1 to 1.75", the 2nd cycle
@@ -33,7 +33,7 @@ FILLS = ("empty", "fluorinert", "mercury")
 
 @functools.lru_cache(maxsize=None)
 def load(name: str):
-    return cases.load(name)
+    return casefile.load(name)
 
 
 def vacuum(c):

@@ -1,0 +1,73 @@
+"""The one solver registry: method -> solver, the routing of the variants, and which solution a
+comparison takes as its reference. The CLI, the sweeps, the studies and the Python API all call
+these functions; nothing else dispatches on a method name.
+
+    analytic  compare/analytic.py (modal, exact); 3D cases: compare/tilt.py on its planes
+    numeric   compare/numeric.py (C1 finite elements); 3D: compare/tilt.py; nonlinear drag:
+              compare/nonlinear.py
+    mujoco    sim/run.py (the calibrated chain; planar, 3D and nonlinear drag)
+    holder    sim/holder.py (the chain on the holder's lateral mode, driven by the piezo pulse)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from icsi_pipette.compare import analytic, nonlinear, numeric, tilt
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.models.params import Case
+from icsi_pipette.results import Mode, Trace
+from icsi_pipette.sim import holder, run
+
+TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
+MODE_METHODS = ("analytic", "numeric", "mujoco")
+LABELS = {"analytic": "analytic", "numeric": "FEM", "mujoco": "MuJoCo", "holder": "MuJoCo + holder"}
+
+
+def _check(method: str, accepted: tuple[str, ...]) -> None:
+    if method not in accepted:
+        raise PipetteError(f"method {method!r}: accepted: {', '.join(accepted)}")
+
+
+def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
+          progress: bool | None = None) -> Trace:
+    """w*(station, t*) of `case` by `method` (TRACE_METHODS): a Trace with t_star, w_star, base_star (S,)
+    on case.time_grid() (3D cases add w_z_star). segments: N of the MuJoCo chain (mujoco, holder)."""
+    _check(method, TRACE_METHODS)
+    if method == "analytic":
+        return tilt.trace(case, station=station, method="analytic") if case.tilt is not None else \
+            analytic.trace(case, station=station)
+    if method == "numeric":
+        if case.drag is not None:
+            return nonlinear.trace(case, station=station)
+        return tilt.trace(case, station=station, method="numeric") if case.tilt is not None else \
+            numeric.trace(case, station=station)
+    if method == "mujoco":
+        return run.trace(case, station=station, segments=segments, progress=progress)
+    return holder.trace(case, station=station, segments=segments)
+
+
+def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: int | None = None) -> list[Mode]:
+    """The first `count` natural modes (clamped base) by `method` (MODE_METHODS), lowest first."""
+    _check(method, MODE_METHODS)
+    if method == "analytic":
+        return analytic.modes(case, count=count)
+    if method == "numeric":
+        return numeric.modes(case, count=count)
+    return run.modes(case, count=count, segments=segments)
+
+
+def profiles(case: Case, x: np.ndarray, method: str = "analytic", *, segments: int | None = None) -> np.ndarray:
+    """w*(x_p, t*) (S, P) on case.time_grid() at the stations x (P,), planar cases."""
+    _check(method, MODE_METHODS)
+    if method == "analytic":
+        return analytic.profiles(case, x)
+    if method == "numeric":
+        return nonlinear.profiles(case, x) if case.drag is not None else numeric.profiles(case, x)
+    return run.profiles(case, x, segments=segments)
+
+
+def reference_method(case: Case) -> str:
+    """The solution a comparison measures against: analytic where the modal solution applies, else
+    the finite elements (a profiled section, nonlinear drag)."""
+    return "analytic" if analytic.solves(case) else "numeric"
