@@ -13,9 +13,8 @@ import argparse
 import time
 
 import mujoco
-from icsi_pipette.models import pipette
-from icsi_pipette.sim import plugin
-from icsi_pipette.sim import sweep
+
+from icsi_pipette.sim import chain_design, physics, plugin, sweep
 
 
 def _us_per_step(model: mujoco.MjModel, steps: int) -> float:
@@ -34,10 +33,10 @@ def run(*, steps: int = 20000, repeat: int = 3, points: tuple[int, ...] = (0, 15
     rows = []
     for index in points:
         c = pts[index].case
-        des = pipette.design(c)
-        models = {"box": pipette.build_model(c, design=des, native=False),
-                  "plugin": pipette.build_model(c, design=des, native=True),
-                  "none": pipette.build_model(c, design=des, native=False)}
+        des = chain_design.design(c)
+        models = {"box": physics.load(c, des, native=False).model.ptr,
+                  "plugin": physics.load(c, des, native=True).model.ptr,
+                  "none": physics.load(c, des, native=False).model.ptr}
         models["none"].opt.viscosity = 0.0
         t = {k: [] for k in models}
         for _ in range(repeat):

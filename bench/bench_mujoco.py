@@ -21,11 +21,11 @@ import time
 
 import numpy as np
 
+import icsi_pipette.sim.run
 from icsi_pipette.compare import analytic, metrics
-from icsi_pipette.models import casefile
-from icsi_pipette.models.params import Case, MujocoSettings
-from icsi_pipette.models import pipette
-from icsi_pipette.sim import run as sim_run
+from icsi_pipette.models import casefile, spectrum
+from icsi_pipette.models.params import Case
+from icsi_pipette.sim import chain_design
 
 SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
 SCAN_SEGMENTS = (6, 8, 10, 16, 24, 32, 48, 64, 80)
@@ -48,7 +48,7 @@ def _run(c: Case, ref, *, segments=None, timestep=None, repeat: int = 1, linear=
     best, tr = math.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        tr = sim_run.trace(c, progress=False, linear=linear)
+        tr = icsi_pipette.sim.run.trace(c, progress=False, linear=linear)
         best = min(best, time.perf_counter() - t0)
     res = metrics.compare(ref, tr)
     return {"N": tr.meta["segments"], "dt": tr.meta["timestep_star"], "steps": tr.meta["steps"], "wall": best,
@@ -58,29 +58,29 @@ def _run(c: Case, ref, *, segments=None, timestep=None, repeat: int = 1, linear=
 
 @contextlib.contextmanager
 def chain_variant(variant: str):
-    """'calibrated': the default (spectrum calibration, models/calibration.py); 'plain': uniform
-    segments, hinges EI/h, clamp 2 EI/h. Swaps pipette.calibration for the duration (the builder
-    looks it up at call time), as --plain does."""
+    """'calibrated': the default (spectrum calibration, sim/calibration.py); 'plain': uniform
+    segments, hinges EI/h, clamp 2 EI/h. Swaps chain_design.chain_calibration for the duration (the
+    design looks it up at call time), as --plain does."""
     if variant not in VARIANTS:
         raise ValueError(f"variant {variant!r}: one of {', '.join(VARIANTS)}")
-    saved = pipette.calibration
+    saved = chain_design.chain_calibration
     if variant == "plain":
-        pipette.calibration = lambda groups, segments, timestep: pipette.plain_calibration(groups, segments)
+        chain_design.chain_calibration = _plain
     try:
         yield
     finally:
-        pipette.calibration = saved
+        chain_design.chain_calibration = saved
+
+
+def _plain(groups, segments, timestep):
+    """chain_design.chain_calibration's signature, the plain chain."""
+    return chain_design.plain_calibration(groups, segments)
 
 
 def _clear_caches() -> None:
     """Cold runs: the calibration (and its exact beam targets) is recomputed and timed every time."""
-    getattr(pipette.calibration, "cache_clear", lambda: None)()
-    try:
-        from icsi_pipette.sim import calibration as spectral
-
-        spectral.beam_modes.cache_clear()
-    except (ImportError, AttributeError):
-        pass
+    getattr(chain_design.chain_calibration, "cache_clear", lambda: None)()
+    spectrum.beam_modes.cache_clear()
 
 
 def point(c: Case, ref, *, segments: int, variant: str, repeat: int | None = None,
@@ -98,13 +98,13 @@ def point(c: Case, ref, *, segments: int, variant: str, repeat: int | None = Non
         while i < n_rep:
             _clear_caches()
             t0, p0 = time.perf_counter(), time.process_time()
-            tr = sim_run.trace(cc, progress=False, linear=linear)
+            tr = icsi_pipette.sim.run.trace(cc, progress=False, linear=linear)
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - p0)
             i += 1
             if repeat is None and i == 1 and walls[0] < SHORT_S:
                 n_rep = 3
-        des = pipette.design(cc)
+        des = chain_design.design(cc)
     res = metrics.compare(ref, tr)
     wall = min(walls)
     label = f"{variant} linear" if tr.meta.get("kinematics") == "linear" else variant
@@ -222,7 +222,7 @@ def convergence(ns: list[int]) -> None:
         exact = np.array([m.omega for m in analytic.modes(c, count=3)])
         errs = []
         for n in ns:
-            got = np.array([m.omega for m in sim_run.modes(c, count=3, segments=n)])
+            got = np.array([m.omega for m in icsi_pipette.sim.run.modes(c, count=3, segments=n)])
             errs.append(got / exact - 1)
         errs = np.array(errs)
         orders = [_order(ns, errs[:, k]) for k in range(3)]
@@ -240,8 +240,8 @@ def convergence(ns: list[int]) -> None:
         for r, q, a, b in zip(geo, lin, og, ol):
             print(_row([name, r["N"], f"{r['dt']:.3g}", r["steps"], f"{r['wall']:.2f}", f"{r['e_max']:.3%}", a,
                         f"{q['e_max']:.3%}", b]), flush=True)
-        n0 = pipette.segments_for(c)
-        dt0 = pipette.timestep_for(c, n0)
+        n0 = chain_design.segments_for(c)
+        dt0 = chain_design.timestep_for(c, n0)
         for div in (2, 4):
             r = _run(c, ref, segments=n0, timestep=dt0 / div, linear=False)
             q = _run(c, ref, segments=n0, timestep=dt0 / div, linear=True)
@@ -284,7 +284,7 @@ def main() -> None:
     p.add_argument("--plain", action="store_true", help="use the plain chain (EI/h, clamp 2 EI/h), not the calibration")
     a = p.parse_args()
     if a.plain:
-        pipette.calibration = lambda groups, segments, timestep: pipette.plain_calibration(groups, segments)
+        chain_design.chain_calibration = _plain
     if a.scan:
         scan(a.quick)
     elif a.convergence:

@@ -30,9 +30,9 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from peers import elastica, flexcomp  # noqa: E402
 
 from icsi_pipette.compare.metrics import compare  # noqa: E402
-from icsi_pipette.models import casefile
-from icsi_pipette.models.params import Case
-from icsi_pipette.results import Trace
+from icsi_pipette.models import casefile  # noqa: E402
+from icsi_pipette.models.params import Case  # noqa: E402
+from icsi_pipette.results import Trace  # noqa: E402
 
 CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
 PEERS = ("flexcomp", "elastica")

@@ -25,6 +25,7 @@ import warnings
 
 from icsi_pipette.compare import analytic, metrics, numeric
 from icsi_pipette.models import casefile
+
 CASES = ("fig4_mercury", "fig5_mercury", "fig6_empty", "fig3_mercury")
 REPEAT = 3
 COARSE = (4, 20)  # (elements, degree)

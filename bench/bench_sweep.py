@@ -26,9 +26,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from mujoco import rollout  # noqa: E402
 
-from icsi_pipette.models import pipette
-from icsi_pipette.sim import run as sim_run  # noqa: E402
-from icsi_pipette.sim import sweep  # noqa: E402
+from icsi_pipette.sim import physics, sweep  # noqa: E402
 
 GOAL_S, GOAL_POINTS = 60.0, 180
 
@@ -58,10 +56,10 @@ def reference_step_us(*, repeats: int = 3, steps: int = 5000) -> float:
     """us per MuJoCo step of one fixed model (fig7a's first point: the N = 16 chain with the default
     drag), min of `repeats` rollouts: the host's speed at that moment, so that walls measured in
     different hours can be compared (it has varied 2x on this VM)."""
-    m = pipette.build_model(sweep.load("fig7a").points[0].case)
+    m = physics.load_case(sweep.load("fig7a").points[0].case).model.ptr
     d = mujoco.MjData(m)
-    state = np.empty((1, mujoco.mj_stateSize(m, sim_run.STATE)))
-    mujoco.mj_getState(m, d, state[0], sim_run.STATE)
+    state = np.empty((1, mujoco.mj_stateSize(m, physics.STATE)))
+    mujoco.mj_getState(m, d, state[0], physics.STATE)
     ctrl = np.zeros((1, steps, m.nu))
     best = float("inf")
     for _ in range(repeats):
@@ -96,7 +94,7 @@ def run(quick: bool = False, *, sweeps: tuple[str, ...] = ("fig7a", "fig7b", "fi
         rows, failed = [], 0
         with tempfile.TemporaryDirectory() as tmp:
             # one executor for all sweeps, longest points first (what `pipette sweep fig7a fig7b fig7c` does)
-            for res in sweep.run_many(subs, out_dirs=[tmp] * len(subs), workers=w, progress=False, plot=False):
+            for res in sweep.run_many(subs, out_dirs=[tmp] * len(subs), workers=w, progress=False, plot=None):
                 rows += res.rows
                 failed += res.failed
         wall = time.perf_counter() - t0

@@ -20,7 +20,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # before numpy loads: small dense problems, a shared 2-core machine
 
 import argparse  # noqa: E402
-import dataclasses  # noqa: E402
 import datetime  # noqa: E402
 import math  # noqa: E402
 import pathlib  # noqa: E402
@@ -31,16 +30,16 @@ import time  # noqa: E402
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-import numpy as np  # noqa: E402
-
+import bench_drag  # noqa: E402
 import bench_mujoco  # noqa: E402
 import bench_peers  # noqa: E402
 import bench_solvers  # noqa: E402
-import bench_drag  # noqa: E402
 import bench_sweep  # noqa: E402
+import numpy as np  # noqa: E402
+
 from icsi_pipette.compare import analytic  # noqa: E402
-from icsi_pipette.models import casefile
-from icsi_pipette.io import atomic_write
+from icsi_pipette.io import atomic_write  # noqa: E402
+from icsi_pipette.models import casefile  # noqa: E402
 
 TARGETS = (0.02, 0.005)
 T_PERIODS = (3, 6, 12, 24)
@@ -238,7 +237,7 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
                  [[r["periods"], r["steps"], f"{r['wall_s']:.3g}", f"{r['steps_per_s']:.3g}", _pct(r["e_max"])]
                   for r in t_rows])
 
-    # dt against the limit 2/omega_max (with the drag: sqrt(4 - 2 c dt)/omega_max), from pipette.design.
+    # dt against the limit 2/omega_max (with the drag: sqrt(4 - 2 c dt)/omega_max), from chain_design.design.
     lim = []
     for name in dict.fromkeys(r["case"] for r in done):
         for variant in dict.fromkeys(r["variant"] for r in done):
@@ -257,7 +256,7 @@ def section_cost(quick: bool, mj_rows: list[dict], log) -> tuple[str, dict]:
             f"wall ~ T^b with b = {b:.2f}; affine fit wall = {c_fixed:.3g} s + {c_per:.3g} s per period "
             f"(the fixed part: design, calibration, model build).\n\n"
             f"**Timestep against the stability limit** (dt / limit, limit = sqrt(4 - 2 c dt)/omega_max of the "
-            f"discrete chain = 2/omega_max without drag; models/pipette.py design()):\n\n{t_l}\n\n"
+            f"discrete chain = 2/omega_max without drag; sim/chain_design.py design()):\n\n{t_l}\n\n"
             f"The design aims at 0.75; the ratio is lower where dt is capped by (or snapped to divide) the output "
             f"interval 0.002.")
     log(text)

@@ -30,8 +30,8 @@ from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
 from icsi_pipette.models.excitation import BaseMotion
 from icsi_pipette.models.params import Case, Groups, planar_only
-from icsi_pipette.roots import bracketed_roots
 from icsi_pipette.results import Mode, Trace
+from icsi_pipette.roots import bracketed_roots
 
 BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
 MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)

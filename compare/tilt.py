@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models import units
-from icsi_pipette.models import casefile
+from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case, Tilt
 from icsi_pipette.results import Trace
 
@@ -179,10 +178,6 @@ def shear_force(case: Case, w_y: np.ndarray, w_z: np.ndarray) -> dict[str, np.nd
 def variant(name: str, *, membrane: dict[str, Any] | None = None, excitation: dict[str, Any] | None = None,
             output: dict[str, Any] | None = None) -> Case:
     """A bundled physical case with tilt keys added to its tables (validated as a case file would be)."""
-    from icsi_pipette.models import casefile
-    from icsi_pipette.models.params import Case, Tilt
-    data = casefile.read_toml(casefile.resolve(name))
-    for table, extra in (("membrane", membrane), ("excitation", excitation), ("output", output)):
-        if extra:
-            data.setdefault(table, {}).update(extra)
-    return casefile.from_dict(data, where=f"{name} + tilt keys", name=f"{name}_tilt")
+    changes = {f"{table}.{k}": v for table, extra in (("membrane", membrane), ("excitation", excitation),
+                                                      ("output", output)) for k, v in (extra or {}).items()}
+    return casefile.with_changes(name, changes, name=f"{name}_tilt")

@@ -3,32 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
 import sys
-from typing import Any, Callable, Sequence
+from typing import Sequence
 
 from icsi_pipette.errors import PipetteError
 
 # the registries' keys (sim/solvers.py, studies/__init__.py); the modules load only when a command runs
 TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
+STUDY_NAMES = ("partial-fill", "taper", "nonlinear-drag", "tilt", "holder")
 MODE_METHODS = ("analytic", "numeric", "mujoco")
-# variant -> "module:function" for `study` (docs/VARIANTS.md): run(out_dir, quick=False) -> summary dict
-STUDIES = {
-    "partial-fill": "icsi_pipette.studies.profile:partial_fill",
-    "taper": "icsi_pipette.studies.profile:taper",
-    "nonlinear-drag": "icsi_pipette.studies.drag:run",
-    "tilt": "icsi_pipette.studies.tilt:run",
-}
 # the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep; sim/sweep.py's)
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def load_target(target: str) -> Callable[..., Any]:
-    """The function named by "module:function" (imported only now)."""
-    module, name = target.split(":")
-    return getattr(importlib.import_module(module), name)
 
 
 def _case(spec: str):
@@ -74,13 +61,15 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 
 def cmd_groups(args: argparse.Namespace) -> int:
+    from icsi_pipette.models import units
+
     c = _case(args.case)
     out = c.groups.as_dict()
     if c.profile is not None:  # the groups are the shoulder section's; the profile says how the tip differs
         out["profile"] = c.profile.as_dict()
     if c.drag is not None:  # kappa = 0: the drag law replaces c (docs/variants/drag.md)
-        p, d = c.physical, c.drag
-        u0 = 2 * math.pi * p.amplitude * p.frequency  # the base's peak velocity
+        d = c.drag
+        u0 = units.base_peak_velocity(c)
         out["drag"] = {"law": "F_D = C2 U|U| + C43 |U|^(1/3) U (eqs. 13-14)", "C2": d.quadratic, "C43": d.power,
                        "diameter_m": d.diameter, "quadratic_star": d.quadratic_star, "power_star": d.power_star,
                        "equivalent_c_at_base_velocity": d.equivalent_c(u0), "base_velocity_m_s": u0}
@@ -125,11 +114,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     # count changes the last digits of some solvers, and rows must not depend on the executor.
     for var in BLAS_THREAD_VARS:
         os.environ.setdefault(var, "1")
+    from icsi_pipette.renders import sweep_plot
     from icsi_pipette.sim import sweep
 
     sweeps = [sweep.load(name) for name in args.sweep]  # all validated before any point runs
     results = sweep.run_many(sweeps, out_dirs=[args.out or f"out/{sw.name}" for sw in sweeps], workers=args.workers,
-                             scheduler=args.scheduler, retry_failed=args.retry_failed, progress=not args.quiet)
+                             scheduler=args.scheduler, retry_failed=args.retry_failed, progress=not args.quiet,
+                             plot=sweep_plot.plot)
     summaries = [r.summary() for r in results]
     print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
     return 0
@@ -184,17 +175,19 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 def cmd_holder_study(args: argparse.Namespace) -> int:
-    from icsi_pipette.studies import holder as holder_study
+    from icsi_pipette.studies import holder
 
-    print(json.dumps(holder_study.write(args.out, summary_path=args.summary), indent=2, default=float))
+    print(json.dumps(holder.write(args.out, summary_path=args.summary), indent=2, default=float))
     return 0
 
 
 def cmd_study(args: argparse.Namespace) -> int:
     import pathlib
 
+    from icsi_pipette import studies
+
     out = pathlib.Path(args.out or f"out/study_{args.variant}")
-    summary = load_target(STUDIES[args.variant])(out, quick=args.quick)
+    summary = studies.run(args.variant, out, quick=args.quick)
     print(json.dumps(summary, indent=2, default=float))
     return 0
 
@@ -271,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_holder_study)
 
     s = sub.add_parser("study", help="a variant beyond the paper against its baseline: figure and JSON summary")
-    s.add_argument("variant", choices=sorted(STUDIES))
+    s.add_argument("variant", choices=STUDY_NAMES)
     s.add_argument("--out", help="output folder (default out/study_<variant>)")
     s.add_argument("--quick", action="store_true", help="coarser grids (what the tests run)")
     s.set_defaults(func=cmd_study)

@@ -1,5 +1,5 @@
 """One batched bracketed root finder, shared by the exact-beam spectra (compare/analytic.py's
-eigenvalues, models/calibration.py's beam_modes)."""
+eigenvalues, models/spectrum.py's beam_modes)."""
 
 from __future__ import annotations
 

@@ -7,21 +7,39 @@ one CaseError line naming it and the accepted range. The objects themselves are 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import pathlib
 import tomllib
 from importlib import resources
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models.excitation import KINDS, ONSETS, BaseMotion
 from icsi_pipette.models.materials import FILL_NAMES, FILLS, GLASS
-from icsi_pipette.models.params import (DRAG_LAWS, FIDELITIES, HOLDER_COUPLING, HOLDER_MASS_KG, HOLDER_MASS_RATIO,
-                                        PULSE_REPETITION_HZ, PULSE_SHAPES, PULSE_WIDTH_S, TIPS, Case, Drag, Groups,
-                                        Holder, MujocoSettings, Physical, Profile, Pulse, Tilt)
+from icsi_pipette.models.params import (
+    DRAG_LAWS,
+    FIDELITIES,
+    HOLDER_COUPLING,
+    HOLDER_MASS_KG,
+    HOLDER_MASS_RATIO,
+    PULSE_REPETITION_HZ,
+    PULSE_SHAPES,
+    PULSE_WIDTH_S,
+    TIPS,
+    Case,
+    Drag,
+    Groups,
+    Holder,
+    MujocoSettings,
+    Physical,
+    Profile,
+    Pulse,
+    Tilt,
+)
 
 
 # ----------------------------------------------------------------------------- reading
@@ -140,6 +158,48 @@ def load(spec: str | pathlib.Path) -> Case:
     """Read and validate a case file (path or bundled name)."""
     path = resolve(spec)
     return from_dict(read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
+
+
+def with_changes(spec: str | pathlib.Path, changes: Mapping[str, Any], *, name: str | None = None) -> Case:
+    """A case file (path or bundled name) with `changes` applied, validated exactly like a case file.
+
+    changes: {"table.key": value} with dotted keys ("medium.damping": 0.01, "fill.material":
+    "fluorinert", "membrane.indentation.projection": "sin"); a value None deletes the key, a dict
+    value a whole (new) table. name: the new case's name (default: the file's).
+    """
+    path = resolve(spec)
+    data = read_toml(path)
+    for key, value in changes.items():
+        if value is None:
+            unset(data, key, f"{path}: {key}")
+        else:
+            assign(data, key, copy.deepcopy(value), f"{path}: {key}")
+    where = f"{path} (with {', '.join(changes)})" if changes else str(path)
+    return from_dict(data, where=where, name=name or path.stem, base_dir=path.parent)
+
+
+def assign(data: dict[str, Any], path: str, value: Any, where: str) -> None:
+    """Set the dotted key `path` of a parsed case (or sweep) mapping, creating tables on the way."""
+    *tables, key = path.split(".")
+    node = data
+    for i, t in enumerate(tables):
+        node = node.setdefault(t, {})
+        if not isinstance(node, dict):
+            raise CaseError(f"{where}: {'.'.join(tables[:i + 1])} is a value in the base case, not a table")
+    if isinstance(node.get(key), dict) and not isinstance(value, dict):
+        raise CaseError(f"{where}: is a table in the base case; set one of its keys")
+    node[key] = value
+
+
+def unset(data: dict[str, Any], path: str, where: str) -> None:
+    """Delete the dotted key `path` of a parsed mapping (an error if it is not there)."""
+    *tables, key = path.split(".")
+    node = data
+    for t in tables:
+        node = node.get(t) if isinstance(node, dict) else None
+    if not isinstance(node, dict) or key not in node:
+        raise CaseError(f"{where}: not in the base case")
+    del node[key]
 
 
 def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case",

@@ -1,7 +1,7 @@
 """The chain's lumped parameters: plain data and the algebra of the linearised chain.
 
 A `ChainCalibration` (per-segment lengths, masses, COMs, inertias and hinge stiffnesses in model
-units: models/units.py) is what sim/design.py and sim/calibration.py compute and what the MJCF
+units: models/units.py) is what sim/chain_design.py and sim/calibration.py compute and what the MJCF
 builder (models/pipette.py) reads; a `Design` adds N, dt and the engine's drag. Pure numpy.
 """
 

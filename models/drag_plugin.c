@@ -1,5 +1,5 @@
 // icsi_pipette.drag: the fluid drag of a chain whose drag is proportional to its mass, as a MuJoCo
-// passive-force plugin (models/drag_plugin.py builds and loads it; docs/MUJOCO.md section 3).
+// passive-force plugin (sim/plugin.py builds and loads it; docs/MUJOCO.md section 3).
 //
 //   qfrc_passive -= kappa (M qvel - sum_excluded m_b qvel_b)
 //

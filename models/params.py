@@ -2,7 +2,7 @@
 
 Everything downstream reads `Case.groups` and `Case.base` (scaled, t* = f0 t, w* = w / a0);
 physical quantities are only used to convert results back to SI (`Case.physical`). The case
-files that produce these objects, and their validation, are models/case.py's.
+files that produce these objects, and their validation, are models/casefile.py's.
 """
 
 from __future__ import annotations

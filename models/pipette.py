@@ -116,7 +116,7 @@ def _segment(parent, i: int, cal: ChainCalibration, radius: float):
 
 
 def build(case: Case, design: Design | tuple[Design, Design]) -> mujoco.MjSpec:
-    """The pipette model of `case` with `design` (sim/design.py), a pure function of the two:
+    """The pipette model of `case` with `design` (sim/chain_design.py), a pure function of the two:
     names as in the module docstring, the drag as the inertia box (`compiled_drag` swaps it).
 
     design: a Design, or for a 3D case (case.tilt) the pair design_3d(case) (`_build_3d`).
@@ -264,7 +264,7 @@ def compiled_drag(case: Case, design: Design | tuple[Design, Design], spec: mujo
     plugin `fluid_drag` (the same force, kappa x the momentum of every body but the holder and the
     anchor), in place. False (spec untouched) where the drag is not proportional to the mass (a
     profiled section), zero, or the case is 3D. The plugin library must be loaded (sim/plugin.py)."""
-    if case.tilt is not None or design.drag == 0.0 or not mass_proportional(design.calibration):
+    if not compiled_drag_applies(case, design):
         return False
     spec.option.viscosity = 0.0
     drive = spec.actuator("drive")
@@ -273,6 +273,12 @@ def compiled_drag(case: Case, design: Design | tuple[Design, Design], spec: mujo
     add_plugin(spec, kappa=design.drag,
                exclude=("holder", "membrane_anchor") if case.groups.tip == "pinned" else ("holder",))
     return True
+
+
+def compiled_drag_applies(case: Case, design: Design | tuple[Design, Design]) -> bool:
+    """Whether `compiled_drag` can stand in for the inertia box: a planar chain whose drag is
+    nonzero and proportional to its mass (uniform rods)."""
+    return case.tilt is None and design.drag != 0.0 and mass_proportional(design.calibration)
 
 
 def add_plugin(spec: mujoco.MjSpec, *, kappa: float, exclude: tuple[str, ...]) -> None:

@@ -126,6 +126,24 @@ def si_scale(case: Case) -> tuple[float, float] | None:
     return None if case.physical is None else (case.physical.frequency, case.physical.amplitude)
 
 
+def force_newtons(case: Case) -> float:
+    """One model force unit, rhoA L * L f0^2 [N] (model mass x model length / model time^2)."""
+    p = _si(case)
+    return p.mass_per_length * p.length**2 * p.frequency**2
+
+
+def kilograms(case: Case, m_model):
+    """m [kg] = rhoA L m_model, same shape."""
+    p = _si(case)
+    return m_model * p.mass_per_length * p.length
+
+
+def base_peak_velocity(case: Case) -> float:
+    """2 pi a0 f0 [m/s]: the peak velocity of the undecayed sine base w(0, t) = a0 sin(2 pi f0 t)."""
+    p = _si(case)
+    return 2 * math.pi * p.amplitude * p.frequency
+
+
 def seconds(case: Case, t_star):
     """t [s] = t* / f0, same shape as t_star."""
     return np.asarray(t_star) / _si(case).frequency

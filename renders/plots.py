@@ -1,4 +1,4 @@
-"""Matplotlib drawings of the paper's figures from compare/figures.py's data (one PNG per panel).
+"""Matplotlib drawings of the paper's figures from studies/paper_figures.py's data (one PNG per panel).
 
 Analytic curves are solid, MuJoCo overlays dashed (their e_max against the analytic trace is in
 the legend). Axes follow the paper: x* = x / L, t* = f0 t, w* = w / a0.
@@ -9,11 +9,11 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from icsi_pipette.renders import canvas
+
+plt = canvas.pyplot()
 
 COLORS = {"empty": "tab:blue", "mercury": "tab:red", "fluorinert": "tab:green"}
 DPI = 110
@@ -24,13 +24,7 @@ def _fill(name: str) -> str:
 
 
 def _save(fig, folder: pathlib.Path, name: str) -> pathlib.Path:
-    from icsi_pipette.io import atomic_write
-
-    path = folder / f"{name}.png"
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
-    plt.close(fig)
-    return path
+    return pathlib.Path(canvas.save(fig, pathlib.Path(folder) / f"{name}.png", dpi=DPI, tight=True))
 
 
 def _traces(ax, tr: dict[str, dict[str, Any]]) -> None:

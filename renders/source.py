@@ -16,15 +16,14 @@ import numpy as np
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import pipette, units
 from icsi_pipette.models.params import Case, planar_only
-from icsi_pipette.sim import chain_design
-from icsi_pipette.sim import drive, physics, rollout
+from icsi_pipette.sim import chain_design, drive, physics, rollout
 
 
 def simulate_qpos(case: Case, *, segments: int | None = None
                   ) -> tuple[mujoco.MjSpec, np.ndarray, np.ndarray, list[str], list[int]]:
     """Roll the case's model out over its periods.
 
-    Returns (the pipette spec, t (S+1,) model time = t*, qpos (S+1, nq), joint names (J,), qpos
+    Returns (the pipette spec of the design, inertia-box drag (models/pipette.py build), t (S+1,) model time = t*, qpos (S+1, nq), joint names (J,), qpos
     addresses (J,)).
     """
     planar_only(case, "render")
@@ -44,16 +43,14 @@ def simulate_qpos(case: Case, *, segments: int | None = None
         return ctrl
 
     rec = rollout.run(ph, controls, steps, label=f"render {case.name}")
-    model = ph.model.ptr
-    joints = [model.joint(j) for j in range(model.njnt)]
-    return (pipette.build(case, des), rec.steps * dt, ph.qpos_of(rec.states), [j.name for j in joints],
-            [int(j.qposadr[0]) for j in joints])
+    joints = ph.joint_qpos
+    return (pipette.build(case, des), rec.steps * dt, ph.qpos_of(rec.states), list(joints), list(joints.values()))
 
 
 def joint_history(case: Case, t_star: np.ndarray, *, segments: int | None = None
                   ) -> tuple[dict[str, np.ndarray], mujoco.MjSpec]:
     """({joint name: (T,)} at the frame times t_star (T,), linear interpolation between steps;
-    the pipette spec that was simulated)."""
+    the pipette spec of the simulated design, with the inertia-box drag the scene attaches)."""
     spec, t, q, names, adr = simulate_qpos(case, segments=segments)
     t_star = np.clip(np.asarray(t_star, float), t[0], t[-1])
     return {n: np.interp(t_star, t, q[:, a]) for n, a in zip(names, adr)}, spec

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
-from icsi_pipette.io import atomic_write
+from icsi_pipette.renders import canvas
 
 LABELS = {
     "F_s_max_N": "max shear force $F_{s,max}$ [uN]",
@@ -29,12 +29,9 @@ def _number(v: Any) -> float | None:
 
 def plot(sweep, rows: list[dict[str, Any]], path: str | pathlib.Path) -> None:
     """Write a PNG of `sweep.plot.y` against `sweep.plot.x` (rows: the sweep's result rows)."""
-    import matplotlib
+    from icsi_pipette.sim.sweep_spec import method_label
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from icsi_pipette.sim.sweep import method_label
+    plt = canvas.pyplot()
 
     spec = sweep.plot
     y = spec.y if (sweep.physical or spec.y in ("peak_w_star", "e_max")) else "peak_w_star"
@@ -86,6 +83,4 @@ def plot(sweep, rows: list[dict[str, Any]], path: str | pathlib.Path) -> None:
     if categorical:
         axes[-1][0].set_xticks(range(len(x_axis.values)), [str(v) for v in x_axis.values])
     axes[0][0].set_title(sweep.description or sweep.name, fontsize=9)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
-    plt.close(fig)
+    canvas.save(fig, path, dpi=120, tight=True)

@@ -5,20 +5,15 @@ from __future__ import annotations
 import os
 from typing import Sequence
 
+from icsi_pipette.renders import canvas
 from icsi_pipette.results import Trace
-
-from icsi_pipette.io import atomic_write
 
 STYLE = {"numeric": ("tab:blue", ":"), "mujoco": ("tab:red", "--")}
 
 
 def overlay(reference: Trace, others: Sequence[Trace], path: str | os.PathLike, *, title: str = "") -> None:
     """Write a PNG: all traces w*(t*) on top, each one's difference from the reference below."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = canvas.pyplot()
     fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, height_ratios=[3, 1],
                                    constrained_layout=True)
     ax.plot(reference.t_star, reference.base_star, color="0.7", lw=1, label="base b(t*)")
@@ -32,6 +27,4 @@ def overlay(reference: Trace, others: Sequence[Trace], path: str | os.PathLike, 
     ax.set_title(title, fontsize=10)
     ax_d.set_ylabel(f"minus {reference.method}", fontsize=8)
     ax_d.set_xlabel("t* = f0 t")
-
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
-    plt.close(fig)
+    canvas.save(fig, path, dpi=120)

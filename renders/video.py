@@ -21,8 +21,7 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
-from icsi_pipette.renders import backend as backends
-from icsi_pipette.renders import overlay
+from icsi_pipette.renders import backend, overlay
 
 NOMINAL_F0 = units.NOMINAL_FREQUENCY  # Hz, for the time axis of group-only cases (the paper's forcing frequency)
 FORMATS = (".mp4", ".gif")
@@ -43,10 +42,10 @@ class Settings:
     fps: float = 30.0
     magnify: float = 10.0
     slowdown: float | None = None
-    backend: str = backends.DEFAULT
+    backend: str = backend.DEFAULT
 
     def check(self, out: str | os.PathLike | None = None) -> None:
-        backends.get(self.backend)
+        backend.get(self.backend)
         names = scene_cameras()
         if self.camera not in names:
             raise RenderError(f"--camera {self.camera!r}: no such camera in the scene (accepted: {', '.join(names)})")
@@ -190,7 +189,7 @@ def film(case, settings: Settings, *, pipette=None, history: History | None = No
 
     history: joint values at the frame times (default: simulated, renders/source.py) for the
     pipette spec `pipette` (required with a history; default: the simulated one)."""
-    from icsi_pipette.models import scene as scenes
+    from icsi_pipette.models import scene
     from icsi_pipette.renders import source
 
     t0 = time.perf_counter()
@@ -202,7 +201,7 @@ def film(case, settings: Settings, *, pipette=None, history: History | None = No
         raise RenderError("film: a given history needs the pipette spec it belongs to")
     hist = history
     t1 = time.perf_counter()
-    sc = scenes.build_scene(case, pipette, width=settings.width, height=settings.height)
+    sc = scene.build_scene(case, pipette, width=settings.width, height=settings.height)
     frames = render_frames(sc, hist, t_star, camera=settings.camera, width=settings.width,
                            height=settings.height, magnify=settings.magnify, title=title or case.name,
                            f0=forcing_frequency(case))
@@ -232,9 +231,9 @@ def render(cases: list[str], out: str | os.PathLike, settings: Settings = Settin
     if not 1 <= len(cases) <= 2:
         raise RenderError("render: give one case, or two with --side-by-side")
     loaded = [casefile.load(c) for c in cases]  # fail early on a bad case name
-    if not backends.select(settings.backend):
+    if not backend.select(settings.backend):
         t0 = time.perf_counter()
-        backends.run_in_subprocess(settings.backend, _argv(list(cases), out, settings))
+        backend.run_in_subprocess(settings.backend, _argv(list(cases), out, settings))
         return {"out": str(out), "subprocess": True, "wall_s": time.perf_counter() - t0}
     facts: dict = {"out": str(out), "backend": settings.backend, "camera": settings.camera}
     if len(loaded) == 1:

@@ -16,18 +16,9 @@ chain, at rest, gets the mass-weighted response -M_hh^-1 M_hb of an impulse on t
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from icsi_pipette.models.excitation import BaseMotion
-
-
-def drive_parameters(model: mujoco.MjModel) -> tuple[float, float]:
-    """(M_b, w_s) read back from the compiled actuator `drive`."""
-    act = model.actuator("drive")
-    mass = float(act.gainprm[0])
-    omega = float(np.sqrt(-act.biasprm[1] / mass))
-    return mass, omega
 
 
 def references(base: BaseMotion, *, timestep: float, steps: np.ndarray, amplitude: float) -> np.ndarray:

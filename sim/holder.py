@@ -2,7 +2,7 @@
 
 `trace(case)` -> Trace with base_star = the realised shoulder motion / a0 (not prescribed: the holder's
 lateral mode driven by the pulse, loaded by the pipette). Study functions return plain dicts/lists,
-read by name; plotting is in compare/holder_study.py.
+read by name; plotting is in studies/holder.py.
 """
 
 from __future__ import annotations
@@ -18,11 +18,17 @@ import numpy as np
 from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import holder, units
 from icsi_pipette.models.chain import chain_matrices
-from icsi_pipette.models.params import Case, HOLDER_COUPLING, HOLDER_MASS_RATIO, Holder, PULSE_REPETITION_HZ, Pulse, planar_only
-from icsi_pipette.sim import chain_design
-from icsi_pipette.sim import physics, rollout, run
+from icsi_pipette.models.params import (
+    HOLDER_COUPLING,
+    HOLDER_MASS_RATIO,
+    PULSE_REPETITION_HZ,
+    Case,
+    Holder,
+    Pulse,
+    planar_only,
+)
 from icsi_pipette.results import Trace
-
+from icsi_pipette.sim import chain_design, physics, rollout, run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,10 +85,10 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
             "wall_s": time.perf_counter() - t_wall}
     if case.physical is not None:
         p = case.physical
-        f_unit = p.mass_per_length * p.length**2 * p.frequency**2  # model force unit [N]
+        f_unit = units.force_newtons(case)
         meta["peak_axial_force_n"] = des.peak_force / scale * f_unit if case.pulse.width_star else None
         meta["axial_impulse_ns"] = des.impulse / des.coupling / scale * f_unit / p.frequency
-        meta["holder_mass_kg"] = des.mass * p.mass_per_length * p.length
+        meta["holder_mass_kg"] = units.kilograms(case, des.mass)
     return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
                      holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
 

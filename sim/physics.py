@@ -88,6 +88,19 @@ class Physics(dm_mujoco.Physics):
         """(N,) dof addresses of the planar hinges."""
         return np.array([self.dof_address(f"hinge_{i}") for i in range(self.segment_count)])
 
+    @functools.cached_property
+    def hinge_dof_indices(self) -> list[int]:
+        """The dofs of every hinge (planar hinge_i, 3D hinge1_i/hinge2_i), in dof order: the chain's
+        bending coordinates, without the holder's slides and a pinned tip's axial anchor."""
+        m = self.model.ptr
+        return [i for i in range(m.nv) if m.jnt_type[m.dof_jntid[i]] == mujoco.mjtJoint.mjJNT_HINGE]
+
+    @functools.cached_property
+    def joint_qpos(self) -> dict[str, int]:
+        """{joint name: qpos address} of every joint."""
+        m = self.model.ptr
+        return {m.joint(j).name: int(m.joint(j).qposadr[0]) for j in range(m.njnt)}
+
     @property
     def drive_parameters(self) -> tuple[float, float]:
         """(M_b, w_s): the holder servo's mass gain and frequency, read back from actuator `drive`."""
@@ -209,6 +222,58 @@ class Physics(dm_mujoco.Physics):
         return float(-data.efc_force[rows[1]])  # rows: x, y, z of pos_tip - pos_anchor (world frame)
 
 
+    # ---- derived by finite differences (scratch MjData; the live state is left alone)
+    def linearise(self, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+        """Central differences of qacc about qpos0 at rest: (dqacc/dq, dqacc/dv), each (nv, nv).
+
+        Every joint here is a hinge or a slide (nq = nv), so qpos perturbations are plain additions;
+        the chain is linear to O(eps^2) at rest, so eps = 1e-6 sits well above round-off."""
+        model = self.model.ptr
+        data = mujoco.MjData(model)
+        nv = model.nv
+        a_q, a_v = np.zeros((nv, nv)), np.zeros((nv, nv))
+        for j in range(nv):
+            for sign in (1, -1):
+                for which, mat in (("q", a_q), ("v", a_v)):
+                    mujoco.mj_resetData(model, data)
+                    (data.qpos if which == "q" else data.qvel)[j] += sign * eps
+                    mujoco.mj_forward(model, data)
+                    mat[:, j] += sign * data.qacc / (2 * eps)
+        return a_q, a_v
+
+    def static_start(self, control: dict[str, float], *, step: float, iterations: int = 4) -> np.ndarray:
+        """qpos of the chain's static equilibrium under constant actuator `control` ({name: ctrl}),
+        holder at 0, at rest: Newton on the hinge rows of qfrc_passive + qfrc_actuator with a
+        central-difference Jacobian of step `step`. Four iterations: the chain is linear in the load
+        up to its small rotations."""
+        model = self.model.ptr
+        data = mujoco.MjData(model)
+        hinges = [i for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
+        qa = np.array([model.jnt_qposadr[i] for i in hinges])
+        va = np.array([model.jnt_dofadr[i] for i in hinges])
+
+        def residual(q: np.ndarray) -> np.ndarray:
+            mujoco.mj_resetData(model, data)
+            data.qpos[qa] = q
+            for name, value in control.items():
+                data.ctrl[self.actuator_id(name)] = value
+            mujoco.mj_forward(model, data)
+            return (data.qfrc_passive + data.qfrc_actuator)[va].copy()
+
+        q = np.zeros(len(qa))
+        for _ in range(iterations):
+            r = residual(q)
+            jac = np.empty((len(q), len(q)))
+            for k in range(len(q)):
+                dq = np.zeros(len(q))
+                dq[k] = step
+                jac[:, k] = (residual(q + dq) - residual(q - dq)) / (2 * step)
+            q = q - np.linalg.solve(jac, r)
+        qpos = model.qpos0.copy()
+        qpos[qa] = q
+        return qpos
+
+
 def from_spec(spec: mujoco.MjSpec) -> Physics:
     """Compile `spec` into a Physics (the spec is left as it is)."""
     return Physics.from_model(core.MjModel(spec.compile()))
@@ -223,19 +288,20 @@ def load(case: Case, design: Design | tuple[Design, Design], *, native: bool | N
     inertia box (what the exported MJCF has); True = the plugin or an error.
     """
     spec = pipette.build(case, design) if spec is None else spec
-    if native is not False and plugin.available() or native is True:
-        if native is True and not plugin.available():
-            raise SimulationError(f"native drag: the compiled drag is unavailable: {plugin.status()}")
-        applied = pipette.compiled_drag(case, design, spec)
-        if native is True and not applied:
+    if native is True:
+        if not pipette.compiled_drag_applies(case, design):
             raise SimulationError(f"native drag: {case.name}: the chain's drag is not proportional to its mass "
                                   "(a profiled section), zero, or the case is 3D; accepted: native None or False")
+        if not plugin.available():
+            raise SimulationError(f"native drag: the compiled drag is unavailable: {plugin.status()}")
+    if native is not False and pipette.compiled_drag_applies(case, design) and plugin.available():
+        pipette.compiled_drag(case, design, spec)
     return from_spec(spec)
 
 
 def load_case(case: Case, *, segments: int | None = None, design: Design | tuple[Design, Design] | None = None,
               native: bool | None = None) -> Physics:
-    """`load` with the case's own design (sim/design.py; a 3D case's pair) unless `design` is given."""
+    """`load` with the case's own design (sim/chain_design.py; a 3D case's pair) unless `design` is given."""
     from icsi_pipette.sim import chain_design  # the design needs the calibration, which loading does not
 
     if design is None:

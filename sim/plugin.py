@@ -23,7 +23,6 @@ import shlex
 import subprocess
 import sys
 import tempfile
-
 from importlib import resources
 
 import mujoco

@@ -1,6 +1,6 @@
 """Run the MuJoCo pipette: traces at stations (`trace`), and the linearised model's modes (`modes`).
 
-The model is models/pipette.py's, designed by sim/design.py and loaded by sim/physics.py; the
+The model is models/pipette.py's, designed by sim/chain_design.py and loaded by sim/physics.py; the
 holder is driven by sim/drive.py's controls; the steps run through sim/rollout.py. The dt divides
 the case's output interval, so the output samples are simulation states (no interpolation) unless
 the case fixes a dt that does not, in which case the tip is interpolated with a cubic spline.
@@ -20,8 +20,7 @@ from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import pipette, units
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.results import Mode, Trace
-from icsi_pipette.sim import chain_design
-from icsi_pipette.sim import drive, physics, rollout
+from icsi_pipette.sim import chain_design, drive, physics, rollout
 from icsi_pipette.sim.drag import ChainDrag
 from icsi_pipette.sim.euler import euler_equivalent
 
@@ -78,7 +77,7 @@ def _clock(case: Case, ph: physics.Physics, linear: bool) -> _Clock:
 
 
 def kinematics_linear(case: Case, linear: bool | None) -> bool:
-    """linear kinematics: as asked, else the case's fidelity's (design.KINEMATICS)."""
+    """linear kinematics: as asked, else the case's fidelity's (chain_design.KINEMATICS)."""
     return chain_design.KINEMATICS[case.mujoco.fidelity] == "linear" if linear is None else linear
 
 
@@ -194,39 +193,6 @@ def trace(case: Case, *, station: float = 1.0, segments: int | None = None, prog
 
 
 # ------------------------------------------------------------------------------ 3D chain (tilt variant)
-def static_start(ph: physics.Physics, amplitude: float, *, iterations: int = 4) -> np.ndarray:
-    """qpos of the chain's static equilibrium under the dead load membrane_load (holder at 0, at rest):
-    Newton on the hinge rows of qfrc_passive + qfrc_actuator, Jacobian by central differences.
-    Four iterations: the chain is linear in the load up to its small rotations."""
-    model = ph.model.ptr
-    data = mujoco.MjData(model)
-    hinges = [i for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
-    qa = np.array([model.jnt_qposadr[i] for i in hinges])
-    va = np.array([model.jnt_dofadr[i] for i in hinges])
-    i_load = ph.actuator_id("membrane_load")
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        mujoco.mj_resetData(model, data)
-        data.qpos[qa] = q
-        data.ctrl[i_load] = amplitude
-        mujoco.mj_forward(model, data)
-        return (data.qfrc_passive + data.qfrc_actuator)[va].copy()
-
-    q = np.zeros(len(qa))
-    eps = 1e-4 * amplitude
-    for _ in range(iterations):
-        r = residual(q)
-        jac = np.empty((len(q), len(q)))
-        for k in range(len(q)):
-            dq = np.zeros(len(q))
-            dq[k] = eps
-            jac[:, k] = (residual(q + dq) - residual(q - dq)) / (2 * eps)
-        q = q - np.linalg.solve(jac, r)
-    qpos = model.qpos0.copy()
-    qpos[qa] = q
-    return qpos
-
-
 def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None, ph: physics.Physics | None,
                  progress: bool | None, linear: bool | None) -> Run:
     """simulate() for a 3D case (models/pipette.py's 3D chain): two drives (y: the case's base,
@@ -247,7 +213,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
     base_z = dataclasses.replace(case.base, phase=tl.phase)
     channels = [("drive", case.base, clk.amp), ("drive_z", base_z, clk.amp * tl.out_of_plane)]
     if tl.lateral_load:
-        ph.data.ptr.qpos[:] = static_start(ph, clk.amp)
+        ph.data.ptr.qpos[:] = ph.static_start({"membrane_load": clk.amp}, step=1e-4 * clk.amp)
     controls = _drive_controls(ph, clk, channels, {"membrane_load": clk.amp} if tl.lateral_load else None)
     track = _Tracker(ph, [("base_slide", case.base, clk.amp), ("base_slide_z", base_z, clk.amp * tl.out_of_plane)],
                      clk)
@@ -275,25 +241,6 @@ def locked_model(case: Case, *, segments: int | None = None) -> physics.Physics:
     return physics.load(case, des, spec=spec)
 
 
-def linearise(ph: physics.Physics, *, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """Central differences of qacc about qpos0 at rest: (dqacc/dq, dqacc/dv), each (nv, nv).
-
-    Every joint here is a hinge or a slide (nq = nv), so qpos perturbations are plain additions;
-    the chain is linear to O(eps^2) at rest, so eps = 1e-6 sits well above round-off."""
-    model = ph.model.ptr
-    data = mujoco.MjData(model)
-    nv = model.nv
-    a_q, a_v = np.zeros((nv, nv)), np.zeros((nv, nv))
-    for j in range(nv):
-        for sign in (1, -1):
-            for which, mat in (("q", a_q), ("v", a_v)):
-                mujoco.mj_resetData(model, data)
-                (data.qpos if which == "q" else data.qvel)[j] += sign * eps
-                mujoco.mj_forward(model, data)
-                mat[:, j] += sign * data.qacc / (2 * eps)
-    return a_q, a_v
-
-
 def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete: bool = True) -> list[Mode]:
     """Natural frequencies of the linearised MuJoCo chain (holder held), lowest first.
 
@@ -305,11 +252,10 @@ def modes(case: Case, *, count: int = 10, segments: int | None = None, discrete:
     """
     planar_only(case, "mujoco modes (3D: each principal plane, models/params.py plane_cases)")
     ph = locked_model(case, segments=segments)
-    model = ph.model.ptr
     dt = ph.timestep
-    a_q, a_v = linearise(ph)
+    a_q, a_v = ph.linearise()
     # drop the light axial anchor of a pinned tip: no stiffness, decoupled to first order
-    keep = [i for i in range(model.nv) if model.jnt_type[model.dof_jntid[i]] == mujoco.mjtJoint.mjJNT_HINGE]
+    keep = ph.hinge_dof_indices
     a_q, a_v = a_q[np.ix_(keep, keep)], a_v[np.ix_(keep, keep)]
     lam, right = np.linalg.eig(a_q)
     left = np.linalg.inv(right).conj().T

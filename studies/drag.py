@@ -21,7 +21,7 @@ import numpy as np
 from icsi_pipette.compare import metrics, nonlinear, numeric
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
-from icsi_pipette.io import atomic_write
+from icsi_pipette.renders import study_plots
 
 CASES = ("fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury")
 DIAMETERS = {"D = 15 um (eq. 15)": 15e-6, "D = 10 um (tip)": 10e-6}
@@ -33,18 +33,11 @@ def drag_case(name: str, *, diameter: float | None, amplitude: float | None = No
               periods: float | None = None, samples: int | None = None) -> Case:
     """Bundled case `name` with medium.drag = nonlinear (diameter None: linear, as bundled), a0 and
     the output grid optionally replaced."""
-    path = casefile.resolve(name)
-    data = casefile.read_toml(path)
-    if diameter is not None:
-        data["medium"] = {"drag": "nonlinear", "drag_diameter": diameter}
-    if amplitude is not None:
-        data["excitation"]["amplitude"] = amplitude
-    out = data.setdefault("output", {})
-    if periods is not None:
-        out["periods"] = periods
-    if samples is not None:
-        out["samples"] = samples
-    return casefile.from_dict(data, where=str(path), name=name + ("_nonlinear" if diameter else ""))
+    changes = {"medium": {"drag": "nonlinear", "drag_diameter": diameter}} if diameter is not None else {}
+    for key, value in (("excitation.amplitude", amplitude), ("output.periods", periods), ("output.samples", samples)):
+        if value is not None:
+            changes[key] = value
+    return casefile.with_changes(name, changes, name=name + ("_nonlinear" if diameter else ""))
 
 
 def _peak(tr) -> float:
@@ -127,74 +120,16 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     summary["linear_law_e_max"] = metrics.compare(numeric.trace(base), lin_law)["e_max"]
 
     # MuJoCo vs the FE reference
-    from icsi_pipette.sim import run as mj_run
+    from icsi_pipette.sim import solvers
 
     mj_case = casefile.load("fig5_empty_nonlinear_drag")
     if quick:
         mj_case = mj_case.replace(periods=1.0, samples=201)
     ref = nonlinear.trace(mj_case, **res)
-    mj = mj_run.trace(mj_case)
+    mj = solvers.trace(mj_case, "mujoco")
     summary["mujoco"] = {"case": mj_case.name, "e_max": metrics.compare(ref, mj)["e_max"],
                          "segments": mj.meta["segments"], "steps": mj.meta["steps"], "wall_s": mj.meta["wall_s"],
                          "kinematics": mj.meta["kinematics"]}
-    summary["figures"] = _plot(out_dir, traces, amp_rows, ref, mj, summary)
+    summary["figures"] = study_plots.drag_figures(out_dir, traces, amp_rows, ref, mj, mujoco_case=mj_case.name,
+                                                  mujoco_e_max=summary["mujoco"]["e_max"], paper_c=PAPER_C)
     return summary
-
-
-def _plot(out_dir: pathlib.Path, traces, amp_rows, ref, mj, summary) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    def save(fig, name: str) -> str:
-        path = out_dir / name
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
-        plt.close(fig)
-        return str(path)
-
-    files = []
-    fig, axes = plt.subplots(len(traces) // 2, 2, figsize=(10, 3.2 * (len(traces) // 2)), squeeze=False)
-    for ax, (name, trs) in zip(axes.flat, traces.items()):
-        for (label, tr), style in zip(trs.items(), ("--", "-", ":")):
-            ax.plot(tr.t_star, tr.w_star, style, lw=1.0, label=label)
-        ax.set_title(name, fontsize=10)
-        ax.set_xlabel("t* = f0 t")
-        ax.set_ylabel("w*(1, t*)")
-        ax.grid(alpha=0.3)
-    axes.flat[0].legend(fontsize=8)
-    fig.tight_layout()
-    files.append(save(fig, "variant_drag_traces.png"))
-
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
-    for name, rows in amp_rows.items():
-        a0 = np.array([r["a0_m"] for r in rows]) * 1e6
-        a1.plot(a0, [r["linear_peak"] for r in rows], "--o", ms=3, label=f"{name}: linear c = 0.025")
-        a1.plot(a0, [r["nonlinear_peak"] for r in rows], "-s", ms=3, label=f"{name}: eq. (15)")
-        if "c_fitted" in rows[0]:
-            a2.plot(a0, [r["c_fitted"] for r in rows], "-s", ms=3, label=name)
-    a1.set_xscale("log")
-    a1.set_xlabel("a0 [um]")
-    a1.set_ylabel("max |w*(1, t*)| = max|w| / a0")
-    a1.legend(fontsize=7)
-    a1.grid(alpha=0.3)
-    a2.axhline(PAPER_C, color="k", lw=0.8, ls=":", label="paper c = 0.025")
-    a2.set_xscale("log")
-    a2.set_xlabel("a0 [um]")
-    a2.set_ylabel("best-fit linear c [kg/(m s)]")
-    a2.legend(fontsize=7)
-    a2.grid(alpha=0.3)
-    fig.tight_layout()
-    files.append(save(fig, "variant_drag_amplitude.png"))
-
-    fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(ref.t_star, ref.w_star, "-", lw=1.2, label="FE reference (compare/nonlinear.py)")
-    ax.plot(mj.t_star, mj.w_star, "--", lw=1.0, label=f"MuJoCo N = {mj.meta['segments']} ({mj.meta['kinematics']})")
-    ax.set_title(f"{summary['mujoco']['case']}: e_max = {summary['mujoco']['e_max']:.3%}", fontsize=10)
-    ax.set_xlabel("t* = f0 t")
-    ax.set_ylabel("w*(1, t*)")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    files.append(save(fig, "variant_drag_mujoco.png"))
-    return files

@@ -19,8 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette.models import casefile
-from icsi_pipette.models import units
+from icsi_pipette.models import casefile, units
 
 FIG4_INSTANTS = (1.0, 1.125, 1.25, 1.375, 1.5, 1.625, 1.75)  # Fig. 4(a-b): "t* = 1 to 1.75", the 2nd cycle
 FIG6_INSTANTS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5)  # Fig. 6(a): "transient deflections at different instants"

@@ -1,6 +1,6 @@
 """Study of the "profile" variant (docs/variants/profile.md): a partial mercury column and a tapered tip.
 
-`partial_fill` and `taper` (registered in icsi_pipette/cli.py STUDIES) compute with the FEM
+`partial_fill` and `taper` (registered in studies/__init__.py STUDIES) compute with the FEM
 (compare/numeric.py, which handles the profiled section; compare/analytic.py refuses it), overlay the
 MuJoCo chain at one intermediate point, write one PNG each and return a JSON-able summary.
 Cases: fig5_* (free tip in liquid) and fig6_* (spring tip on the membrane, with its follower load).
@@ -14,11 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette.compare import metrics
-from icsi_pipette.compare import numeric
-from icsi_pipette.models import casefile
+from icsi_pipette.compare import metrics, numeric
+from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
-from icsi_pipette.models import units
+from icsi_pipette.renders import study_plots
 
 FREE, SPRING = "fig5", "fig6"
 WALL_RATIO = 0.8  # Di / Do of the paper's pipette, kept along a taper
@@ -27,14 +26,9 @@ OVERLAY_TAPER = 0.5  # Do_tip / Do of the MuJoCo overlay
 
 
 def _case(name: str, *, quick: bool, pipette: dict | None = None, fill: dict | None = None) -> Case:
-    """A bundled case with [pipette]/[fill] keys added (validated by case.from_dict like a file)."""
-    path = casefile.resolve(name)
-    data = casefile.read_toml(path)
-    data.setdefault("pipette", {}).update(pipette or {})
-    data.setdefault("fill", {}).update(fill or {})
-    if quick:
-        data.setdefault("output", {})["samples"] = 601
-    return casefile.from_dict(data, where=str(path), name=name)
+    """A bundled case with [pipette]/[fill] keys added (validated like a case file)."""
+    changes = {f"pipette.{k}": v for k, v in (pipette or {}).items()} | {f"fill.{k}": v for k, v in (fill or {}).items()}
+    return casefile.with_changes(name, changes | ({"output.samples": 601} if quick else {}))
 
 
 def _point(c: Case, *, quick: bool) -> dict[str, Any]:
@@ -62,55 +56,13 @@ def _overlay(c: Case, *, quick: bool) -> dict[str, Any]:
             "calibration": tr.meta["calibration"], "wall_s": time.perf_counter() - t0}
 
 
-def _save(fig, path: pathlib.Path) -> None:
-    import matplotlib.pyplot as plt
-
-    from icsi_pipette.io import atomic_write
-
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
-    plt.close(fig)
-
-
-def _plot(out: pathlib.Path, xlabel: str, series: dict[str, dict[str, list]], ov: dict[str, Any],
-          ov_title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
-    styles = {FREE: "-", SPRING: "--"}
-    for i, (label, s) in enumerate(series.items()):
-        ls, col = styles[label.split()[0]], f"C{i}"
-        om = np.array(s["omega"])
-        for n in range(3):
-            ax[0, 0].semilogy(s["x"], om[:, n], ls, color=col, marker=".", label=label if n == 0 else None)
-        ax[0, 1].plot(s["x"], s["peak_w_star"], ls, color=col, marker=".", label=label)
-        if "F_s_max_N" in s:
-            ax[1, 0].plot(s["x"], np.array(s["F_s_max_N"]) * 1e6, ls, color=col, marker=".", label=label)
-    ax[0, 0].set(xlabel=xlabel, ylabel=r"$\omega_n^*$ (n = 1, 2, 3)", title="first three frequencies (FEM)")
-    ax[0, 1].set(xlabel=xlabel, ylabel=r"peak $|w^*(1)|$", title="peak tip deflection")
-    ax[1, 0].set(xlabel=xlabel, ylabel=r"peak $F_s$ [$\mu$N]", title="peak shear on the membrane (spring tip)")
-    for a in (ax[0, 0], ax[0, 1], ax[1, 0]):
-        a.grid(alpha=0.3)
-        a.legend(fontsize=7)
-    ax[1, 1].plot(ov["t_star"], ov["fem"], "k-", lw=1.2, label="FEM")
-    ax[1, 1].plot(ov["t_star"], ov["mujoco"], "r--", lw=1.0,
-                  label=f"MuJoCo N = {ov['segments']}, e_max = {ov['e_max']:.2%}")
-    ax[1, 1].set(xlabel="$t^*$", ylabel="$w^*(1)$", title=ov_title)
-    ax[1, 1].legend(fontsize=7)
-    ax[1, 1].grid(alpha=0.3)
-    _save(fig, out)
-
-
-def _limit(c_profiled: Case, c_uniform: Case, *, analytic: bool) -> dict[str, float]:
+def _limit(c_profiled: Case, c_uniform: Case, *, exact: bool) -> dict[str, float]:
     """How far a profiled case in its uniform limit is from the uniform case: e_max of the tip
     traces and the largest relative difference of omega_1..3 (reference: analytic or FEM)."""
-    from icsi_pipette.compare import analytic as an
+    from icsi_pipette.compare import analytic
 
-    ref = an.trace(c_uniform) if analytic else numeric.trace(c_uniform)
-    ref_om = np.array([m.omega for m in (an.modes(c_uniform, count=3) if analytic else numeric.modes(c_uniform, count=3))])
+    ref = analytic.trace(c_uniform) if exact else numeric.trace(c_uniform)
+    ref_om = np.array([m.omega for m in (analytic.modes(c_uniform, count=3) if exact else numeric.modes(c_uniform, count=3))])
     om = np.array([m.omega for m in numeric.modes(c_profiled, count=3)])
     return {"e_max": metrics.compare(ref, numeric.trace(c_profiled))["e_max"],
             "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}
@@ -150,15 +102,15 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
     length = _case("fig5_mercury", quick=quick).physical.length
     limits = {
         "empty_at_0.01": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": 0.01 * length}),
-                                _case("fig5_empty", quick=quick), analytic=False),
+                                _case("fig5_empty", quick=quick), exact=False),
         "full_at_1": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": length}),
-                            _case("fig5_mercury", quick=quick), analytic=True),
+                            _case("fig5_mercury", quick=quick), exact=True),
     }
     ov_case = _case("fig5_mercury", quick=quick, fill={"column_length": OVERLAY_FRACTION * length})
     ov = _overlay(ov_case, quick=quick)
     path = out_dir / "variant_partial_fill.png"
-    _plot(path, "column length $L_f / L$", series, ov,
-          f"fig5 mercury, $L_f/L$ = {OVERLAY_FRACTION:g}: tip trace")
+    study_plots.profile_figure(path, "column length $L_f / L$", series, ov,
+                               f"fig5 mercury, $L_f/L$ = {OVERLAY_FRACTION:g}: tip trace", free=FREE, spring=SPRING)
     return {"variant": "partial-fill", "files": [str(path)], "quick": quick, "fractions": fractions.tolist(),
             "series": series, "limits": limits,
             "mujoco_overlay": _overlay_summary(ov, column_fraction=OVERLAY_FRACTION),
@@ -185,8 +137,8 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
                                                           "tip_inner_diameter": OVERLAY_TAPER * WALL_RATIO * do})
     ov = _overlay(ov_case, quick=quick)
     path = out_dir / "variant_taper.png"
-    _plot(path, r"tip diameter ratio $D_{o,tip} / D_o$", series, ov,
-          f"fig5 mercury, $D_{{o,tip}}/D_o$ = {OVERLAY_TAPER:g}: tip trace")
+    study_plots.profile_figure(path, r"tip diameter ratio $D_{o,tip} / D_o$", series, ov,
+                               f"fig5 mercury, $D_{{o,tip}}/D_o$ = {OVERLAY_TAPER:g}: tip trace", free=FREE, spring=SPRING)
     return {"variant": "taper", "files": [str(path)], "quick": quick, "ratios": ratios.tolist(), "series": series,
             "mujoco_overlay": _overlay_summary(ov, tip_ratio=OVERLAY_TAPER),
             "wall_s": time.perf_counter() - t_wall}

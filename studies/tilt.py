@@ -8,7 +8,6 @@ eccentric base orbit (r = 0.2, psi = 90 deg, smooth onset), MuJoCo's 3D chain ov
 
 from __future__ import annotations
 
-import math
 import pathlib
 import time
 from typing import Any
@@ -18,6 +17,7 @@ import numpy as np
 from icsi_pipette.compare import analytic, tilt
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
+from icsi_pipette.renders import study_plots
 
 FILLS = ("empty", "mercury")
 ALPHAS = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
@@ -95,83 +95,11 @@ def summary(data: dict[str, Any]) -> dict[str, Any]:
             "wall_s": data["wall_s"]}
 
 
-def plot(data: dict[str, Any], path: pathlib.Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from icsi_pipette.io import atomic_write
-
-    fills, alphas = data["fills"], np.array(data["alphas"])
-    fig, ax = plt.subplots(2, 3, figsize=(11, 6.5))
-    styles = {"empty": "-", "mercury": "--"}
-    for f in fills:
-        for q in data["ratios"]:
-            rows = data["sweep"][f][q]
-            lab = f"{f}, k_N/k_L = {q:g}"
-            ax[0, 0].plot(alphas, [r["dynamic_ratio_z_y"] for r in rows], styles[f], marker="o", ms=3, label=lab)
-            ax[0, 1].plot(alphas, [r["peak_dynamic_w_y"] for r in rows], styles[f], marker="o", ms=3, label=lab)
-            ax[0, 2].plot(alphas, [r["peak_F_N"] * 1e6 for r in rows], styles[f], marker="o", ms=3, label=lab)
-        rows = data["sweep"][f][data["ratios"][-1]]
-        ax[0, 2].plot(alphas, [r["static_F_N"] * 1e6 for r in rows], styles[f], color="k", lw=1,
-                      label=f"{f}: static part (k_N/k_L = {data['ratios'][-1]:g})")
-        ax[0, 1].axhline(data["baseline"][f]["peak_w_y"], color="grey", ls=styles[f], lw=0.8)
-        ax[0, 2].axhline(data["baseline"][f]["peak_F_N"] * 1e6, color="grey", ls=styles[f], lw=0.8)
-    for a, title, ylabel in ((ax[0, 0], "out-of-plane / in-plane tip amplitude", "max|dw_z(1)| / max|dw_y(1)|"),
-                             (ax[0, 1], "in-plane tip amplitude (grey: planar)", "max|dw_y(1)| / a0"),
-                             (ax[0, 2], "peak |K u(1)| (black: static, grey: planar)", "shear force [uN]")):
-        a.set_title(title, fontsize=9)
-        a.set_ylabel(ylabel)
-        a.set_xlabel(f"membrane tilt alpha [deg], beta = {AZIMUTH:g} deg")
-        a.grid(alpha=0.3)
-    ax[0, 0].text(0.02, 0.97, "dw = w - static offset", transform=ax[0, 0].transAxes, fontsize=7, va="top")
-    ax[0, 0].legend(fontsize=7)
-    ax[0, 2].legend(fontsize=6)
-    f = fills[0]
-    for k, (key, title) in enumerate(((f"{f}_tilted", f"fig6_{f}: alpha {ORBIT_ALPHA:g}, beta {AZIMUTH:g}, "
-                                                      f"k_N = {ORBIT_RATIO:g} k_L"),
-                                      (f"{f}_eccentric", f"fig6_{f}: base orbit r 0.2, psi 90 deg (smooth)"))):
-        o = data["orbits"][key]
-        a = ax[1, k]
-        a.plot(o["ref_y"], o["ref_z"], "k-", lw=1.2, label="principal-axis reference")
-        a.plot(o["mj_y"], o["mj_z"], "r:", lw=1.2, label=f"MuJoCo 3D chain N={o['segments']} (e_max {o['e_max']:.2%})")
-        if k == 1:
-            a.plot(o["base_y"], o["base_z"], color="0.6", lw=0.8, label="shoulder orbit")
-        a.set_xlabel("w_y(1) / a0")
-        a.set_ylabel("w_z(1) / a0")
-        a.set_title(title, fontsize=9)
-        a.set_aspect("equal", adjustable="datalim")
-        a.legend(fontsize=7)
-        a.grid(alpha=0.3)
-    o = data["orbits"][f"{f}_tilted"]
-    a = ax[1, 2]
-    a.plot(o["t"], o["ref_y"], "k-", lw=1, label="w_y reference")
-    a.plot(o["t"], o["mj_y"], "r:", lw=1.2, label="w_y MuJoCo")
-    a.plot(o["t"], o["ref_z"], "b-", lw=1, label="w_z reference")
-    a.plot(o["t"], o["mj_z"], "m:", lw=1.2, label="w_z MuJoCo")
-    a.set_xlabel("t* = f0 t")
-    a.set_ylabel("tip deflection / a0")
-    a.set_title("tilted case: tip traces", fontsize=9)
-    a.legend(fontsize=7)
-    a.grid(alpha=0.3)
-    fig.tight_layout()
-    import io
-
-    from PIL import Image
-
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=100, format="png")
-    plt.close(fig)
-    img = Image.open(buf).convert("RGB").quantize(colors=64)  # a palette PNG: the committed figure stays < 150 kB
-    atomic_write(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
-
-
 def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     """Compute, write out_dir/variant_tilt.png, return the summary (JSON-able)."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = compute(quick=quick)
     png = out / "variant_tilt.png"
-    plot(data, png)
+    study_plots.tilt_figure(data, png, azimuth=AZIMUTH, orbit_alpha=ORBIT_ALPHA, orbit_ratio=ORBIT_RATIO)
     return {**summary(data), "figures": [str(png)], "quick": quick}

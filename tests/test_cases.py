@@ -11,6 +11,7 @@ import pytest
 from icsi_pipette import cli
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile
+
 # Values checked in ../shared/PHYSICS-NOTES.md, printed there to 4 significant digits (kappa to
 # 4 with the paper's rounded A = 2.827e-11): a relative tolerance of 5e-4 covers that rounding.
 NOTES = {
@@ -244,9 +245,12 @@ def nan_trace(c, *, station=1.0):
 
 
 def test_cli_trace_refuses_non_finite_values(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(cli.TRACE, "nan", "test_cases:nan_trace")
+    from icsi_pipette.compare import analytic
+
+    # the registry (sim/solvers.py) routes --method analytic to compare/analytic.py's trace
+    monkeypatch.setattr(analytic, "trace", nan_trace)
     out = tmp_path / "t.csv"
-    assert cli.main(["trace", "fig4_mercury", "--method", "nan", "--out", str(out)]) == 2
+    assert cli.main(["trace", "fig4_mercury", "--method", "analytic", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "non-finite w_star" in err and not out.exists()
 

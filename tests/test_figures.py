@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import pathlib
 import subprocess
 import sys
@@ -18,7 +17,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 @pytest.fixture(autouse=True)
 def _fast_sweeps(monkeypatch):
     # 3 points per fill and sweep instead of 12: the files and curves are the same kind, 4x faster
-    monkeypatch.setattr(figures, "SWEEP_POINTS", 3)
+    monkeypatch.setattr(paper_figures, "SWEEP_POINTS", 3)
     paper_figures.sweep_curves.cache_clear()
     yield
     paper_figures.sweep_curves.cache_clear()

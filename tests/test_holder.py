@@ -15,10 +15,9 @@ import pytest
 from icsi_pipette.compare import metrics
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile
+from icsi_pipette.models.holder import axial_steps, shape_impulse, spectral_factor
 from icsi_pipette.models.params import Pulse
-from icsi_pipette.models import holder as holder_mod
-from icsi_pipette.sim import holder as sim_holder
-from icsi_pipette.sim import run as run_mod
+from icsi_pipette.sim import holder, run
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +29,8 @@ def test_negligible_pipette_shoulder_is_the_decaying_sine(mercury):
     # Ideal impulse, M_h = 1e8 tip masses. The pre-warped free holder lands on the decaying sine
     # exactly (docs/HOLDER.md); the pipette's reaction perturbs it by ~ |m_app| / M_h ~ 4e-9, and the
     # fit is good to ~1e-9: 1e-6 leaves room and still fails for a 0.1 % pre-warp or impulse error.
-    r = sim_holder.simulate(sim_holder.with_holder(mercury, mass_ratio=1e8), linear=True)
-    fit = sim_holder.fit_decaying_sine(r.t_star, r.base_star)
+    r = holder.simulate(holder.with_holder(mercury, mass_ratio=1e8), linear=True)
+    fit = holder.fit_decaying_sine(r.t_star, r.base_star)
     assert fit["frequency"] == pytest.approx(1.0, abs=1e-6)  # f0 = 6 kHz
     assert fit["decay"] == pytest.approx(1000.0 / 6000.0, rel=1e-5)  # eps = 1000 1/s
     assert fit["amplitude"] == pytest.approx(1.0, abs=1e-6)  # a0
@@ -48,8 +47,8 @@ def test_default_pulse_reproduces_f0_eps_a0_after_the_pulse(mercury):
             "holder": {"mass": 1.0}, "pulse": {}}
     c = casefile.from_dict(data)
     assert c.pulse.shape == "half_sine" and c.pulse.width_star == pytest.approx(0.06)
-    r = sim_holder.simulate(c, linear=True)
-    fit = sim_holder.fit_decaying_sine(r.t_star, r.base_star, t_from=0.1)
+    r = holder.simulate(c, linear=True)
+    fit = holder.fit_decaying_sine(r.t_star, r.base_star, t_from=0.1)
     assert fit["frequency"] == pytest.approx(1.0, abs=1e-6)
     assert fit["decay"] == pytest.approx(1000.0 / 6000.0, rel=1e-5)
     assert fit["t0"] == pytest.approx(r.design.t0, abs=1e-6)
@@ -65,12 +64,12 @@ def test_heavy_holder_gives_back_the_prescribed_base(mercury):
     # against the prescribed-base run falls as 1/M_h; measured C = e_max M_h = 3.3 here, with
     # |sigma m_app / s^2| = 0.50: the bound 10 x that / M_h, plus the prescribed run's own servo
     # error (5 x its tracking error), holds with margin 1.5-2 and fails if the reaction were 10x off.
-    pres = run_mod.trace(mercury, linear=True)
+    pres = run.trace(mercury, linear=True)
     s = complex(-mercury.groups.eta, 2 * math.pi)
-    a = abs((s * s + mercury.groups.kappa * s) * sim_holder.apparent_mass(mercury, s) / (s * s))
+    a = abs((s * s + mercury.groups.kappa * s) * holder.apparent_mass(mercury, s) / (s * s))
     e = {}
     for mu in (1e3, 1e4, 1e5):
-        tr = sim_holder.trace(sim_holder.with_holder(mercury, mass_ratio=mu), linear=True)
+        tr = holder.trace(holder.with_holder(mercury, mass_ratio=mu), linear=True)
         e[mu] = metrics.compare(pres, tr)["e_max"]
         assert e[mu] < 10 * a / mu + 5 * pres.meta["tracking_error"]
     assert 7 < e[1e3] / e[1e4] < 13  # the 1/M_h law (exactly 10 to first order)
@@ -84,9 +83,9 @@ def test_reaction_acts_back_as_momentum_balance_predicts(name, mu):
     # net positive mass: the shoulder is slower than f0. The MuJoCo fit must reproduce the predicted
     # shift to 5 % of the shift itself (measured: 0.04 %-1.5 %, the fit of a multi-frequency signal).
     c = casefile.load(name)
-    root = sim_holder.coupled_root(c, mass_ratio=mu)
-    r = sim_holder.simulate(sim_holder.with_holder(c, mass_ratio=mu), linear=True)
-    fit = sim_holder.fit_decaying_sine(r.t_star, r.base_star)
+    root = holder.coupled_root(c, mass_ratio=mu)
+    r = holder.simulate(holder.with_holder(c, mass_ratio=mu), linear=True)
+    fit = holder.fit_decaying_sine(r.t_star, r.base_star)
     f_pred, d_pred = root.imag / (2 * math.pi), -root.real
     assert abs(fit["frequency"] - f_pred) < 0.05 * abs(f_pred - 1.0)
     assert abs(fit["decay"] - d_pred) < 0.05 * abs(d_pred - c.groups.eta)
@@ -103,11 +102,11 @@ def test_pulse_spectral_factor_closed_forms():
         for shape, r in (("rectangular", math.sin(om * tau / 2) / (om * tau / 2)),
                          ("half_sine", math.cos(om * tau / 2) / (1 - (om * tau / math.pi) ** 2))):
             p = Pulse(shape=shape, width_star=tau, repetition_star=1e-3, amplitude_star=1.0)
-            f = holder_mod.spectral_factor(p, complex(0.0, om))
+            f = spectral_factor(p, complex(0.0, om))
             assert f == pytest.approx(np.exp(-0.5j * om * tau) * r, abs=1e-10)
     # step averages carry the pulse's impulse exactly
     p = Pulse(shape="gaussian", width_star=0.3, repetition_star=1e-3, amplitude_star=1.0)
-    assert holder_mod.axial_steps(p, timestep=7e-3, steps=100).sum() * 7e-3 == pytest.approx(holder_mod.shape_impulse(p), rel=1e-12)
+    assert axial_steps(p, timestep=7e-3, steps=100).sum() * 7e-3 == pytest.approx(shape_impulse(p), rel=1e-12)
 
 
 SCALED = {"scaled": {"lambda": 0.47, "kappa": 5.59, "eta": 0.17}}
@@ -145,7 +144,7 @@ def test_bad_holder_and_pulse_values_name_the_field(base, over, field):
 
 def test_holder_run_without_holder_table_is_a_case_error(mercury):
     with pytest.raises(CaseError, match=r"\[holder\]: missing"):
-        sim_holder.trace(mercury)
+        holder.trace(mercury)
 
 
 def test_no_holder_table_keeps_the_prescribed_case(mercury):

@@ -99,7 +99,7 @@ def test_linear_chain_matrices_are_the_engines(name):
     mujoco.mj_forward(model, data)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
-    a_q, _ = run.linearise(ph)
+    a_q, _ = ph.linearise()
     dt = model.opt.timestep
     mass, stiff, _ = chain.chain_matrices(chain_design.chain_calibration(c.groups, 10, dt), c.groups)
     np.testing.assert_allclose(full, mass, rtol=1e-12, atol=1e-15)

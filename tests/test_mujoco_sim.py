@@ -93,7 +93,7 @@ def _decay(kappa: float) -> tuple[float, float]:
     c = _scaled({"lambda": 0.47, "kappa": kappa}, periods=8.0, mujoco_table={"segments": 12})
     ph = run.locked_model(c)
     model = ph.model.ptr
-    a_q, _ = run.linearise(ph)
+    a_q, _ = ph.linearise()
     lam, vec = np.linalg.eig(a_q)
     shape = np.real(vec[:, np.argmax(np.real(lam))])  # mode 1: the least negative -omega^2
     data = mujoco.MjData(model)

@@ -15,6 +15,8 @@ from icsi_pipette.compare import numeric
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
+
+
 def _case(**scaled) -> Case:
     tables = {"scaled": {"lambda": 0.47, "tip": "free", **{k: v for k, v in scaled.items() if k not in ("excitation", "output")}},
               "excitation": scaled.get("excitation", {"kind": "decaying_sine"}),

@@ -21,6 +21,7 @@ from icsi_pipette.compare import analytic, metrics, numeric
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
+
 TOL = 1e-3  # the requirement, e_max / peak
 
 

@@ -16,8 +16,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from icsi_pipette.models import casefile
+from icsi_pipette.models import casefile, pipette
+from icsi_pipette.models.params import Case
 from icsi_pipette.renders import backend, video
+from icsi_pipette.sim import chain_design
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -48,10 +50,10 @@ FRAMES_CODE = """
     import numpy as np
     from icsi_pipette.renders import backend, video
     assert backend.select("{name}")
-    from icsi_pipette.models import casefile
-    from icsi_pipette.models import scene
+    from icsi_pipette.models import casefile, pipette, scene
+    from icsi_pipette.sim import chain_design
     c = casefile.load("fig6_mercury")
-    sc = scene.build_scene(c, width=160, height=96)
+    sc = scene.build_scene(c, pipette.build(c, chain_design.design(c)), width=160, height=96)
     t = np.array([0.0, 0.25, 0.5])
     # rest, then the holder moved laterally by 0.05 L (magnify 1): the pipette must show and move
     hist = {{"base_slide": np.array([0.0, 0.05, -0.05])}}
@@ -153,13 +155,18 @@ def test_missing_library_names_the_debian_package():
 
 
 # ---------------------------------------------------------------------- scene (no GL needed)
+def _pipette_spec(c: Case):
+    """The case's own pipette model (what the renderer attaches into the scene)."""
+    return pipette.build(c, chain_design.design(c))
+
+
 def test_magnification_is_display_only_and_linear():
     import mujoco
 
     from icsi_pipette.models import scene
 
     c = casefile.load("fig5_mercury")
-    sc = scene.build_scene(c, width=64, height=64)
+    sc = scene.build_scene(c, _pipette_spec(c), width=64, height=64)
     d = mujoco.MjData(sc.model)
     n = sum(1 for k in sc.joint_qpos if k.startswith("hinge_"))
     state = {"base_slide": 1e-3, **{f"hinge_{i}": 2e-4 for i in range(n)}}
@@ -180,7 +187,8 @@ def test_contact_case_indents_the_oolemma_at_the_tip():
     from icsi_pipette.models import scene
 
     for name, contact in (("fig6_empty", True), ("fig5_empty", False)):
-        sc = scene.build_scene(casefile.load(name), width=64, height=64)
+        c = casefile.load(name)
+        sc = scene.build_scene(c, _pipette_spec(c), width=64, height=64)
         d = mujoco.MjData(sc.model)
         mujoco.mj_forward(sc.model, d)
         tip = d.site(scene.PREFIX + "tip").xpos

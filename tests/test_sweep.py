@@ -20,8 +20,9 @@ import pytest  # noqa: E402
 
 from icsi_pipette import cli  # noqa: E402
 from icsi_pipette.errors import CaseError, PipetteError  # noqa: E402
-from icsi_pipette.models import casefile
-from icsi_pipette.sim import sweep  # noqa: E402
+from icsi_pipette.models import casefile  # noqa: E402
+from icsi_pipette.renders import sweep_plot  # noqa: E402
+from icsi_pipette.sim import executors, sweep  # noqa: E402
 
 # Short runs keep the file fast: 2 periods, 201 samples (the solvers' accuracy is not under test).
 FAST = {"output": {"periods": 2.0, "samples": 201}}
@@ -128,7 +129,7 @@ def test_row_is_the_direct_solution(tmp_path):
     """A row's numbers are those of the hand-built case run directly (an independent path)."""
     from icsi_pipette.compare import numeric
 
-    res = sweep.run(sweep.from_dict(_sweep()), out_dir=tmp_path, progress=False)
+    res = sweep.run(sweep.from_dict(_sweep()), out_dir=tmp_path, progress=False, plot=sweep_plot.plot)
     assert res.failed == 0 and res.complete
     for r in res.rows:
         data = tomllib.loads(casefile.resolve("fig6_mercury").read_text()) | copy.deepcopy(FAST)
@@ -267,11 +268,11 @@ def test_several_sweeps_share_one_pool_and_their_common_points(tmp_path, monkeyp
     assert len(shared) == 1  # k_L = 1.0 in both
     calls = []
     real = sweep.evaluate
-    monkeypatch.setattr(sweep, "evaluate", lambda t: calls.append(t["key"]) or real(t))
+    monkeypatch.setattr(executors, "evaluate", lambda t: calls.append(t["key"]) or real(t))  # what the executors run
     res = sweep.run_many([a, b], out_dirs=[tmp_path / "m", tmp_path / "m"], progress=False)
     assert len(calls) == 4 and sorted(calls) == sorted(set(calls))  # 5 points, 4 distinct
     assert [r.computed for r in res] == [2, 3] and all(r.complete and r.failed == 0 for r in res)
-    monkeypatch.setattr(sweep, "evaluate", real)
+    monkeypatch.setattr(executors, "evaluate", real)
     for s, r in zip((a, b), res):
         alone = sweep.run(s, out_dir=tmp_path / f"alone_{s.name}", progress=False)
         assert _numbers(r.csv) == _numbers(alone.csv)

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from icsi_pipette import cli
-from icsi_pipette.compare import analytic, metrics, nonlinear, numeric, study_drag
+from icsi_pipette.compare import analytic, metrics, nonlinear, numeric
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import casefile
+from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
-from icsi_pipette.models import units
 from icsi_pipette.sim import run
 
 
@@ -174,22 +173,24 @@ def test_chain_drag_virtual_power():
     # the generalised forces do the same power as the point forces: Q . qvel = sum F v
     import mujoco
 
-    from icsi_pipette.models import pipette
+    from icsi_pipette.sim import physics
+    from icsi_pipette.sim.drag import ChainDrag
 
     c = casefile.load("fig5_empty_nonlinear_drag")
-    model = pipette.build_model(c, segments=8)
+    ph = physics.load_case(c, segments=8)
+    model = ph.model.ptr
     assert model.opt.viscosity == 0.0  # the built-in linear drag is off
     data = mujoco.MjData(model)
     rng = np.random.default_rng(1)
     data.qpos[:] = rng.normal(0, 0.05, model.nq)
     data.qvel[:] = rng.normal(0, 0.3, model.nv)
-    drag = run.ChainDrag(c, model, linear=False)
-    drag.apply(data)
-    phi, dphi = np.cumsum(data.qpos[drag.hinge_q]), np.cumsum(data.qvel[drag.hinge_v])
+    chaindrag = ChainDrag(c, ph, linear=False)
+    chaindrag(data)
+    phi, dphi = np.cumsum(data.qpos[chaindrag.hinge_q]), np.cumsum(data.qvel[chaindrag.hinge_v])
     tang = np.cos(phi) * dphi
-    ydot = data.qvel[drag.base_v] + np.concatenate([[0.0], np.cumsum(drag.h * tang)[:-1]])
-    v = ydot[:, None] + drag.s * tang[:, None]
-    power = np.sum(-units.model_drag(c, v) * drag.w * v)
+    ydot = data.qvel[chaindrag.base_v] + np.concatenate([[0.0], np.cumsum(chaindrag.h * tang)[:-1]])
+    v = ydot[:, None] + chaindrag.s * tang[:, None]
+    power = np.sum(-units.model_drag(c, v) * chaindrag.w * v)
     assert data.qfrc_applied @ data.qvel == pytest.approx(power, rel=1e-12)
 
 
@@ -224,7 +225,9 @@ def test_cli_groups_and_trace(tmp_path, capsys):
 
 
 def test_study_quick(tmp_path):
-    s = study_drag.run(tmp_path, quick=True)
+    from icsi_pipette.studies import drag
+
+    s = drag.run(tmp_path, quick=True)
     for f in s["figures"]:
         assert (tmp_path / f.split("/")[-1]).stat().st_size > 1000
     rows = s["amplitude"]["fig5_empty"]

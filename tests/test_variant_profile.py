@@ -152,7 +152,7 @@ def test_sweep_over_the_column_uses_the_fem_for_the_analytic_column(tmp_path):
         '[sweep]\nbase = "fig5_mercury"\nmethods = ["analytic"]\n[set.output]\nsamples = 301\n'
         '[vary.fill]\ncolumn_length = [0.55e-3, 1.1e-3]\n')
     sw = sweep.load(tmp_path / "s.toml")
-    sweep.run(sw, out_dir=tmp_path / "out", progress=False, plot=False)
+    sweep.run(sw, out_dir=tmp_path / "out", progress=False, plot=None)
     rows = sweep.read_csv(next((tmp_path / "out").glob("*.csv")))
     assert [r["status"] for r in rows] == ["ok", "ok"]
     assert [r["analytic_solved_by"] for r in rows] == ["numeric", "numeric"]
@@ -230,9 +230,9 @@ def test_calibration_cache_keys_on_the_profile():
 # ----------------------------------------------------------------------------- study
 @pytest.mark.parametrize("variant", ["partial-fill", "taper"])
 def test_study_quick(variant, tmp_path):
-    from icsi_pipette import cli
+    from icsi_pipette import studies
 
-    s = cli.load_target(cli.STUDIES[variant])(tmp_path, quick=True)
+    s = studies.run(variant, tmp_path, quick=True)
     for f in s["files"]:
         assert (tmp_path / f.split("/")[-1]).stat().st_size > 10_000
     for series in s["series"].values():

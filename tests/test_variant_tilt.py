@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from icsi_pipette import cli
-from icsi_pipette.compare import analytic, numeric, study_tilt, tilt
+from icsi_pipette.compare import analytic, numeric, tilt
 from icsi_pipette.errors import CaseError, PipetteError
-from icsi_pipette.models import casefile
-from icsi_pipette.models import pipette
-from icsi_pipette.sim import run
+from icsi_pipette.models import casefile, pipette
+from icsi_pipette.sim import chain_design, run
 
 K_L = 0.45  # the bundled fig6 cases' k_L [N/m]
 COUPLED = {"tilt_deg": 30.0, "tilt_azimuth_deg": 45.0, "normal_stiffness": 5 * K_L}
@@ -73,22 +72,24 @@ def test_planar_entry_points_refuse_a_3d_case():
     from icsi_pipette.models import scene
     from icsi_pipette.sim import comparison
 
+    spec_3d = pipette.build(c, chain_design.design_3d(c))
     for call in (lambda: analytic.profiles(c, [1.0]), lambda: analytic.spectrum(c), lambda: analytic.modes(c),
                  lambda: analytic.shear_force(c), lambda: numeric.modes(c), lambda: numeric.profiles(c, [1.0]),
                  lambda: run.modes(c), lambda: run.profiles(c, [1.0]), lambda: run.shear_force(c),
-                 lambda: comparison.compare_case(c), lambda: pipette.design(c), lambda: scene.build_scene_spec(c)):
+                 lambda: comparison.compare_case(c), lambda: chain_design.design(c),
+                 lambda: scene.build_scene_spec(c, spec_3d)):
         with pytest.raises(PipetteError, match="3D case"):
             call()
     pinned = tilt.variant("fig6_empty", membrane={"contact": "pinned"}, excitation={"out_of_plane": 0.1})
     with pytest.raises(CaseError, match="contact = pinned is not supported"):
-        pipette.build_spec(pinned)
+        pipette.build(pinned, chain_design.design_3d(pinned))
 
 
 def test_3d_model_is_named_and_exports(tmp_path):
     import mujoco
 
     c = tilt.variant("fig6_empty", membrane=COUPLED, output=SHORT)
-    pipette.export_mjcf(c, tmp_path / "m.xml")
+    pipette.export_mjcf(c, chain_design.design_3d(c), tmp_path / "m.xml")
     m = mujoco.MjModel.from_xml_path(str(tmp_path / "m.xml"))
     n = m.nbody - 2  # world, holder
     assert {m.actuator(i).name for i in range(m.nu)} == {"drive", "drive_z", "membrane_spring_1", "membrane_spring_2",
@@ -196,7 +197,9 @@ def test_trace_cli_writes_the_out_of_plane_columns(tmp_path, capsys):
 
 # ------------------------------------------------------------------------------ study
 def test_study_quick(tmp_path):
-    s = study_tilt.run(tmp_path, quick=True)
+    import icsi_pipette.studies.tilt
+
+    s = icsi_pipette.studies.tilt.run(tmp_path, quick=True)
     assert (tmp_path / "variant_tilt.png").stat().st_size > 10_000
     rows = s["sweep"]["empty"][5.0]
     base = s["baseline"]["empty"]

@@ -6,6 +6,7 @@ import pytest
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile
+
 TAPER = {"pipette": {"tip_outer_diameter": 6e-6, "tip_inner_diameter": 4.8e-6}}
 COLUMN = {"fill": {"column_length": 0.5e-3}}
 DRAG = {"medium": {"drag": "nonlinear", "damping": 0.0}}
@@ -42,7 +43,7 @@ def test_compare_uses_the_fem_reference_for_nonlinear_drag():
     from icsi_pipette.sim import comparison
 
     c = _case(base="fig5_mercury_nonlinear_drag", periods=2.0, samples=1001)
-    r = comparison.compare_case(c)
+    r = comparison.compare_case(c).report
     assert r["reference"] == "numeric" and "numeric" in r and "analytic" not in r
     # default fidelity (geometric kinematics) vs the FE reference (linear PDE): 0.28 % measured;
     # the chain's large-rotation effect alone is up to 0.74 % of the peak (docs/MUJOCO.md)

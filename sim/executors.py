@@ -1,0 +1,75 @@
+"""Where sweep points run: serially, on processes of this machine, or on a Dask cluster.
+
+Each executor maps sim/sweep_points.py `evaluate` over the tasks and yields rows as they finish
+(a crashed worker's point becomes a failed row). Workers run one BLAS thread each: the thread
+count changes the last digits of some solvers, and rows must not depend on the executor.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Iterator
+
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.sim.sweep_points import evaluate, one_line
+
+
+def serial(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+    for t in tasks:
+        yield evaluate(t)
+
+
+def failed_row(task: dict[str, Any], e: BaseException) -> dict[str, Any]:
+    return {"index": task["index"], "key": task["key"], **task["values"], "status": f"failed: worker: {one_line(e)}"}
+
+
+def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    # spawn: no forked copy of a parent's MuJoCo/GL or BLAS thread state; one BLAS thread per
+    # worker (set before the children import numpy), since the workers already fill the cores.
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    try:
+        try:
+            futures = {ex.submit(evaluate, t): t for t in tasks}
+        finally:  # the children are started: restore the parent's environment
+            for k, v in saved.items():
+                os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
+        for f in cf.as_completed(futures):
+            try:
+                yield f.result()
+            except Exception as e:  # the worker died (BrokenProcessPool, unpicklable result...)
+                yield failed_row(futures[f], e)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+# the BLAS/OpenMP thread-count variables: one thread per worker process (rows must not depend on the executor)
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise PipetteError("--scheduler needs Dask: pip install 'icsi-pipette[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="20s")
+    except (OSError, TimeoutError) as e:
+        raise PipetteError(f"--scheduler {scheduler}: cannot connect: {one_line(e)}") from None
+    futures = []
+    try:
+        # keys from the point hashes: a point already held by a long-lived cluster is not rerun
+        futures = client.map(evaluate, tasks, key=[f"sweep-point-{t['key']}" for t in tasks], pure=False)
+        by_key = {f.key: t for f, t in zip(futures, tasks)}
+        for f in as_completed(futures):
+            try:
+                yield f.result()
+            except Exception as e:  # a worker lost, or the task failed to unpickle
+                yield failed_row(by_key[f.key], e)
+    finally:
+        client.cancel(futures)
+        client.close()

@@ -1,0 +1,93 @@
+"""The layering stays true: every import of the package (function-local ones included) goes to the
+module's own layer or below, and no modules import each other around a loop (docs/ARCHITECTURE.md)."""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+# folder -> (package, layer); icsi_pipette/cli.py is its own top layer
+FOLDERS = {"icsi_pipette": ("icsi_pipette", 1), "models": ("icsi_pipette.models", 2),
+           "compare": ("icsi_pipette.compare", 3), "sim": ("icsi_pipette.sim", 4),
+           "renders": ("icsi_pipette.renders", 5), "studies": ("icsi_pipette.studies", 6)}
+CLI = "icsi_pipette.cli"
+
+
+def modules() -> dict[str, pathlib.Path]:
+    out = {}
+    for folder, (pkg, _) in FOLDERS.items():
+        for p in sorted((ROOT / folder).glob("*.py")):
+            out[pkg if p.stem == "__init__" else f"{pkg}.{p.stem}"] = p
+    return out
+
+
+def layer(module: str) -> int:
+    if module == CLI:
+        return 7
+    for pkg, lvl in sorted(FOLDERS.values(), key=lambda v: -len(v[0])):  # the longest package that holds it
+        if module == pkg or module.startswith(pkg + "."):
+            return lvl
+    raise ValueError(f"{module}: not in a layer")
+
+
+def imports(path: pathlib.Path, known: set[str]) -> set[str]:
+    """The project modules `path` imports anywhere in its body ("from pkg import mod" resolved to pkg.mod)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name in known}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("icsi_pipette"):
+            subs = {f"{node.module}.{a.name}" for a in node.names} & known
+            found |= subs or ({node.module} & known)
+    return found
+
+
+def graph() -> dict[str, set[str]]:
+    mods = modules()
+    known = set(mods)
+    return {m: imports(p, known) - {m} for m, p in mods.items()}
+
+
+def test_every_package_module_is_found():
+    mods = modules()
+    assert {"icsi_pipette.cli", "icsi_pipette.models.pipette", "icsi_pipette.sim.physics",
+            "icsi_pipette.sim.solvers", "icsi_pipette.compare.analytic", "icsi_pipette.studies.paper_figures"} <= set(mods)
+
+
+def test_imports_go_downward_only():
+    upward = sorted(f"{m} (layer {layer(m)}) imports {d} (layer {layer(d)})"
+                    for m, deps in graph().items() for d in deps if layer(d) > layer(m))
+    assert not upward, "\n".join(upward)
+
+
+def test_nothing_imports_the_cli():
+    assert not [m for m, deps in graph().items() if CLI in deps]
+
+
+def test_no_import_cycles():
+    g = graph()
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(m: str, stack: list[str]) -> None:
+        state[m] = 1
+        for d in sorted(g[m]):
+            if state.get(d) == 1:
+                cycles.append(" -> ".join(stack[stack.index(d):] + [m, d]) if d in stack else f"{m} -> {d}")
+            elif d not in state:
+                visit(d, stack + [m])
+        state[m] = 2
+
+    for m in sorted(g):
+        if m not in state:
+            visit(m, [])
+    assert not cycles, "\n".join(cycles)
+
+
+def test_the_checker_sees_a_planted_upward_import(tmp_path):
+    """The import scan itself: a function-local upward import in a models-layer file is found."""
+    p = tmp_path / "bad.py"
+    p.write_text("def f():\n    from icsi_pipette.sim import run\n    return run\n")
+    assert imports(p, {"icsi_pipette.sim.run"}) == {"icsi_pipette.sim.run"}
+    assert layer("icsi_pipette.sim.run") > layer("icsi_pipette.models.pipette")
