@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 import icsi_pipette.sim.run
-from icsi_pipette.compare import analytic, metrics
+from icsi_pipette.compare import analytic, eigen, metrics
 from icsi_pipette.models import casefile, spectrum
 from icsi_pipette.models.params import Case
 from icsi_pipette.sim import chain_design
@@ -219,7 +219,7 @@ def convergence(ns: list[int]) -> None:
     print(_row(["---"] * 8))
     for tip, sc in variants.items():
         c = casefile.from_dict({"scaled": sc}, name=tip)
-        exact = np.array([m.omega for m in analytic.modes(c, count=3)])
+        exact = np.array([m.omega for m in eigen.modes(c, count=3)])
         errs = []
         for n in ns:
             got = np.array([m.omega for m in icsi_pipette.sim.run.modes(c, count=3, segments=n)])

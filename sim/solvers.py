@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from icsi_pipette.compare import analytic, nonlinear, numeric, tilt
+from icsi_pipette.compare import analytic, eigen, nonlinear, numeric, tilt
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models.params import Case
 from icsi_pipette.results import Mode, Trace
@@ -51,7 +51,7 @@ def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: in
     """The first `count` natural modes (clamped base) by `method` (MODE_METHODS), lowest first."""
     _check(method, MODE_METHODS)
     if method == "analytic":
-        return analytic.modes(case, count=count)
+        return eigen.modes(case, count=count)
     if method == "numeric":
         return numeric.modes(case, count=count)
     return run.modes(case, count=count, segments=segments)

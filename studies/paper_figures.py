@@ -19,7 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette.compare import analytic, eigen
+from icsi_pipette.compare.metrics import compare
 from icsi_pipette.models import casefile, units
+from icsi_pipette.sim import run, sweep
 
 FIG4_INSTANTS = (1.0, 1.125, 1.25, 1.375, 1.5, 1.625, 1.75)  # Fig. 4(a-b): "t* = 1 to 1.75", the 2nd cycle
 FIG6_INSTANTS = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5)  # Fig. 6(a): "transient deflections at different instants"
@@ -42,15 +45,11 @@ def vacuum(c):
 
 @functools.lru_cache(maxsize=None)
 def analytic_trace(name: str):
-    from icsi_pipette.compare import analytic
-
     return analytic.trace(load(name))
 
 
 @functools.lru_cache(maxsize=None)
 def mujoco_trace(name: str):
-    from icsi_pipette.sim import run
-
     return run.trace(load(name), progress=False)
 
 
@@ -61,8 +60,6 @@ def traces(names: tuple[str, ...], *, mujoco: bool) -> dict[str, dict[str, Any]]
         a = analytic_trace(n)
         row = {"t": a.t_star, "analytic": a.w_star, "base": a.base_star, "mujoco": None, "e_max": None}
         if mujoco:
-            from icsi_pipette.compare.metrics import compare
-
             m = mujoco_trace(n)
             row |= {"mujoco": m.w_star, "e_max": compare(a, m)["e_max"], "segments": m.meta.get("segments")}
         out[n] = row
@@ -71,8 +68,6 @@ def traces(names: tuple[str, ...], *, mujoco: bool) -> dict[str, dict[str, Any]]
 
 @functools.lru_cache(maxsize=None)
 def _profiles(name: str) -> np.ndarray:
-    from icsi_pipette.compare import analytic
-
     return analytic.profiles(load(name), STATIONS)
 
 
@@ -86,8 +81,6 @@ def profiles(name: str, instants: tuple[float, ...]) -> dict[str, np.ndarray]:
 
 def spectrum(c) -> dict[str, np.ndarray]:
     """Per-mode amplitude of the tip response (units of a0) and omega_n / omega_1 (analytic)."""
-    from icsi_pipette.compare import analytic
-
     return analytic.spectrum(c, count=SPECTRUM_MODES)
 
 
@@ -110,18 +103,15 @@ def fig4(*, mujoco: bool) -> dict[str, Any]:
 
 def fig5(*, mujoco: bool) -> dict[str, Any]:
     """In liquid: beam shapes over the 2nd cycle, tip traces and the first four analytic modes."""
-    from icsi_pipette.compare import analytic
 
     names = ("fig5_empty", "fig5_mercury")
     return {"profiles": {n: profiles(n, FIG4_INSTANTS) for n in names}, "traces": traces(names, mujoco=mujoco),
-            "modes": {n: analytic.modes(load(n), count=4) for n in names}}
+            "modes": {n: eigen.modes(load(n), count=4) for n in names}}
 
 
 def fig6(*, mujoco: bool) -> dict[str, Any]:
     """On the oolemma: beam shapes, and per case the shear force {"t" (S,) t*, "t_s" (S,) [s],
     "analytic" (S,) [N], "mujoco" (S,) [N] or None}."""
-    from icsi_pipette.compare import analytic
-
     names = ("fig6_empty", "fig6_mercury")
     shear = {}
     for n in names:
@@ -136,9 +126,6 @@ def fig6(*, mujoco: bool) -> dict[str, Any]:
 
 def _sweep_curves(name: str) -> dict[str, Any]:
     """One bundled sweep solved analytically: {"x_name", fill: {"x", "F" (N), "forcing" (N)}, "marker"}."""
-    from icsi_pipette.compare import analytic
-    from icsi_pipette.sim import sweep
-
     s = sweep.load(name)
     xcol = s.plot.x
     by_fill: dict[str, list] = {f: [] for f in FILLS}

@@ -59,10 +59,10 @@ def _overlay(c: Case, *, quick: bool) -> dict[str, Any]:
 def _limit(c_profiled: Case, c_uniform: Case, *, exact: bool) -> dict[str, float]:
     """How far a profiled case in its uniform limit is from the uniform case: e_max of the tip
     traces and the largest relative difference of omega_1..3 (reference: analytic or FEM)."""
-    from icsi_pipette.compare import analytic
+    from icsi_pipette.compare import analytic, eigen
 
     ref = analytic.trace(c_uniform) if exact else numeric.trace(c_uniform)
-    ref_om = np.array([m.omega for m in (analytic.modes(c_uniform, count=3) if exact else numeric.modes(c_uniform, count=3))])
+    ref_om = np.array([m.omega for m in (eigen.modes(c_uniform, count=3) if exact else numeric.modes(c_uniform, count=3))])
     om = np.array([m.omega for m in numeric.modes(c_profiled, count=3)])
     return {"e_max": metrics.compare(ref, numeric.trace(c_profiled))["e_max"],
             "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}

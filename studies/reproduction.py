@@ -46,7 +46,7 @@ def _settling(name: str, band: float = 0.05) -> float:
 
 
 def measure(*, mujoco: bool = True) -> list[Row]:
-    from icsi_pipette.compare import analytic
+    from icsi_pipette.compare import eigen
 
     rows: list[Row] = []
     add = rows.append
@@ -71,10 +71,10 @@ def measure(*, mujoco: bool = True) -> list[Row]:
 
     # ---- natural frequencies
     paper_w = {"fig4_empty": (7.8, 48.7, 137.7), "fig4_mercury": (2.3, 14.4, 40.3)}
-    low = np.mean([p / analytic.modes(paper_figures.load(n), count=3)[i].omega - 1 for n, pw in paper_w.items()
+    low = np.mean([p / eigen.modes(paper_figures.load(n), count=3)[i].omega - 1 for n, pw in paper_w.items()
                    for i, p in enumerate(pw)])
     for name, pw in paper_w.items():
-        an = analytic.modes(paper_figures.load(name), count=3)
+        an = eigen.modes(paper_figures.load(name), count=3)
         mj = None
         if mujoco:
             from icsi_pipette.sim import run
@@ -87,7 +87,7 @@ def measure(*, mujoco: bool = True) -> list[Row]:
                     f"{_pct(p, ours)} vs the exact eigenvalues (free tip: sqrt(lambda) k_n^2, k_1 = 1.8751); the "
                     f"paper's six values are {100 * abs(low):.1f} % low on average, as if from a slightly smaller lambda"))
     c4 = paper_figures.load("fig4_empty")
-    w1 = analytic.modes(c4, count=1)[0].omega
+    w1 = eigen.modes(c4, count=1)[0].omega
     f1_khz, f0_khz = units.hertz(c4, w1) / 1e3, c4.physical.frequency / 1e3
     add(Row("Natural frequencies", "omega_1 vs omega_0 (Fig. 4d: 'very close')", "close to 2 pi",
             f"omega_1*/(2 pi) = {w1 / (2 * math.pi):.3f}",
@@ -119,7 +119,7 @@ def measure(*, mujoco: bool = True) -> list[Row]:
 
     # ---- Fig. 5 (liquid)
     for name in ("fig5_empty", "fig5_mercury"):
-        ms = analytic.modes(paper_figures.load(name), count=3)
+        ms = eigen.modes(paper_figures.load(name), count=3)
         kind = ", ".join(f"{m.n}: {m.state} ({m.damping_ratio:.3g})" for m in ms)
         paper = ("mode 1 overdamped, higher modes underdamped" if "empty" in name else "all modes underdamped")
         ok = (ms[0].damping_ratio > 1 and ms[1].damping_ratio < 1) if "empty" in name else all(m.damping_ratio < 1 for m in ms)

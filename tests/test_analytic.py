@@ -9,7 +9,7 @@ import pytest
 from beam_roots import cantilever_wavenumbers, clamped_pinned_wavenumbers
 from scipy.optimize import brentq
 
-from icsi_pipette.compare import analytic
+from icsi_pipette.compare import analytic, eigen
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case, Groups
@@ -38,16 +38,16 @@ K_PINNED = clamped_pinned_wavenumbers(60)
 @pytest.mark.parametrize("lam", [1e-3, 5.38, 1e3])
 def test_frequencies_match_characteristic_equations(tip, k, lam):
     # both sides are converged to ~1e-14 in k; 1e-6 (the brief's bound) leaves room for round-off
-    omega = analytic.eigen(_groups(lam=lam, tip=tip), 60).omega
+    omega = eigen.eigen(_groups(lam=lam, tip=tip), 60).omega
     assert np.max(np.abs(omega / (math.sqrt(lam) * k**2) - 1)) < 1e-6
 
 
 def test_spring_tip_limits_approach_free_and_pinned():
-    free, pinned = analytic.eigen(_groups(), 8).omega, analytic.eigen(_groups(tip="pinned"), 8).omega
-    soft = analytic.eigen(_groups(tip="spring", phi=1e-6), 8).omega
+    free, pinned = eigen.eigen(_groups(), 8).omega, eigen.eigen(_groups(tip="pinned"), 8).omega
+    soft = eigen.eigen(_groups(tip="spring", phi=1e-6), 8).omega
     # a soft spring shifts omega^2 by ~phi X(1)^2 / (2 omega) (first order): ~1e-6 relative
     assert np.max(np.abs(soft / free - 1)) < 1e-5
-    errs = [np.abs(analytic.eigen(_groups(tip="spring", phi=p), 4).omega / pinned[:4] - 1) for p in (1e5, 1e6)]
+    errs = [np.abs(eigen.eigen(_groups(tip="spring", phi=p), 4).omega / pinned[:4] - 1) for p in (1e5, 1e6)]
     # a stiff spring approaches the pinned tip as 1/phi: tenfold stiffer, tenfold closer
     assert np.all(errs[1] < 2e-3) and np.all(errs[0] / errs[1] == pytest.approx(10.0, rel=0.1))
 
@@ -55,24 +55,24 @@ def test_spring_tip_limits_approach_free_and_pinned():
 @pytest.mark.parametrize("fill, expected", [("empty", (8.155, 51.11, 143.1)), ("mercury", (2.410, 15.11, 42.30))])
 def test_paper_fig5_frequencies(fill, expected):
     # the notes print 4 significant digits: 1e-3 relative
-    omega = [m.omega for m in analytic.modes(casefile.load(f"fig5_{fill}_scaled"), count=3)]
+    omega = [m.omega for m in eigen.modes(casefile.load(f"fig5_{fill}_scaled"), count=3)]
     assert omega == pytest.approx(expected, rel=1e-3)
 
 
 def test_damping_ratio_and_states():
-    ms = analytic.modes(casefile.load("fig5_empty_scaled"), count=3)
+    ms = eigen.modes(casefile.load("fig5_empty_scaled"), count=3)
     assert [m.state for m in ms] == ["overdamped", "underdamped", "underdamped"]  # paper, Fig. 5 caption
     assert ms[0].damping_ratio == pytest.approx(64.4 / (2 * ms[0].omega), rel=1e-14)
 
 
 def test_beck_column_flutter_and_pinned_buckling():
     # Beck's column (free tip, follower load): flutter at zeta/lam = 20.05 (literature, 4 digits)
-    assert analytic.critical_load(_groups()) == pytest.approx(20.05, rel=5e-4)
+    assert eigen.critical_load(_groups()) == pytest.approx(20.05, rel=5e-4)
     # clamped-pinned buckling: alpha = 4.4934 (tan a = a), zeta/lam = 20.19
-    assert analytic.critical_load(_groups(tip="pinned")) == pytest.approx(4.493409457909064**2, rel=1e-5)
-    assert analytic.eigen(_groups(zeta=19.0), 10).omega[0] > 0  # 0.95 of the flutter load still solves
+    assert eigen.critical_load(_groups(tip="pinned")) == pytest.approx(4.493409457909064**2, rel=1e-5)
+    assert eigen.eigen(_groups(zeta=19.0), 10).omega[0] > 0  # 0.95 of the flutter load still solves
     with pytest.raises(PipetteError, match=r"zeta = 21 exceeds the flutter load ~20.05"):
-        analytic.eigen(_groups(zeta=21.0), 10)
+        eigen.eigen(_groups(zeta=21.0), 10)
 
 
 def test_follower_load_frequencies_match_shooting():
@@ -87,16 +87,16 @@ def test_follower_load_frequencies_match_shooting():
         r1, r2 = y[4:6], y[6:8] - g.phi * y[0:2]
         return r1[0] * r2[1] - r1[1] * r2[0]
 
-    om = analytic.eigen(g, 2).omega
+    om = eigen.eigen(g, 2).omega
     ref = [brentq(det, w * 0.98, w * 1.02, xtol=1e-12) for w in om]
     assert om == pytest.approx(ref, rel=1e-9)  # shooting converged to ~1e-11
 
 
 # ------------------------------------------------------------------------------ adjoint
 def test_biorthogonality_with_follower_load():
-    e = analytic.eigen(_groups(lam=5.38, zeta=1.204, phi=32.6, tip="spring"), 60)
+    e = eigen.eigen(_groups(lam=5.38, zeta=1.204, phi=32.6, tip="spring"), 60)
     assert e.biorthogonality < 1e-10  # quadrature and null vectors at round-off
-    xq, wq = analytic._gauss(float(e.a[-1]))
+    xq, wq = eigen._gauss(float(e.a[-1]))
     X = e.shapes(xq)
     gram = (X * wq) @ X.T
     # the direct modes themselves are not orthogonal: the paper's projection mixes them
@@ -105,7 +105,7 @@ def test_biorthogonality_with_follower_load():
 
 def test_adjoint_boundary_conditions():
     g = _groups(lam=2.0, zeta=3.0, phi=10.0, tip="spring")
-    e = analytic.eigen(g, 6)
+    e = eigen.eigen(g, 6)
     y = {k: e.shapes(np.array([0.0, 1.0]), derivative=k, adjoint=True) for k in range(4)}
     a2, scale = g.zeta / g.lam, e.a**3
     assert np.max(np.abs(y[0][:, 0]) + np.abs(y[1][:, 0] / e.a)) < 1e-10
@@ -135,7 +135,7 @@ def test_adjoint_expansion_matches_direct_harmonic_solution_paper_projection_doe
     late = t >= 5.0  # transients ~ exp(-kappa t / 2) = 3e-7 by t = 5
     ref = np.imag(_harmonic_tip(c.groups, 2 * math.pi) * np.exp(2j * math.pi * t))
     err = {p: np.max(np.abs(analytic.trace(c, projection=p).w_star - ref)[late]) / np.max(np.abs(ref))
-           for p in analytic.PROJECTIONS}
+           for p in eigen.PROJECTIONS}
     assert err["adjoint"] < 2e-5  # truncation 1e-4 bound (measured 3e-7) + transient 3e-7
     assert err["paper"] > 0.03  # measured 6.5 %
 
@@ -145,12 +145,12 @@ def test_adjoint_expansion_matches_direct_harmonic_solution_paper_projection_doe
 @pytest.mark.parametrize("zeta", [0.0, 1e-9, 1.204, 12.0])
 def test_steady_shape_satisfies_its_bcs(tip, phi, zeta):
     g = _groups(lam=5.38, zeta=zeta, phi=phi, tip=tip)
-    f = lambda x, k: analytic.steady_shape(g, np.array([x]), derivative=k)[0]  # noqa: E731
+    f = lambda x, k: eigen.steady_shape(g, np.array([x]), derivative=k)[0]  # noqa: E731
     tipres = {"free": f(1, 3), "spring": f(1, 3) - phi * f(1, 0), "pinned": f(1, 0)}[tip]
     assert max(abs(f(0, 0) - 1), abs(f(0, 1)), abs(f(1, 2)), abs(tipres)) < 1e-12
     x = np.linspace(0, 1, 7)
-    ode = g.lam * analytic.steady_shape(g, x, derivative=3)  # lam f''' + zeta f' is constant (= shear)
-    ode = ode + g.zeta * analytic.steady_shape(g, x, derivative=1)
+    ode = g.lam * eigen.steady_shape(g, x, derivative=3)  # lam f''' + zeta f' is constant (= shear)
+    ode = ode + g.zeta * eigen.steady_shape(g, x, derivative=1)
     assert np.ptp(ode) < 1e-11 * max(1.0, np.max(np.abs(ode)))
 
 
@@ -161,7 +161,7 @@ def test_steady_shape_matches_paper_eq20():
     A2 = -A1 / math.tan(al)
     x = np.linspace(0, 1, 11)
     paper = A1 * np.cos(al * x) + A2 * np.sin(al * x) - al * A2 * x + 1 - A1
-    assert np.max(np.abs(analytic.steady_shape(g, x) - paper)) < 1e-12
+    assert np.max(np.abs(eigen.steady_shape(g, x) - paper)) < 1e-12
 
 
 # ------------------------------------------------------------------------------ step response
@@ -172,12 +172,12 @@ def test_step_response_initial_and_final_state():
     e40, e160 = (np.max(np.abs(analytic.step_response(g, x, [0.0], count=n))) for n in (40, 160))
     assert e160 < e40 / 2.5 and e160 < 0.02
     late = analytic.step_response(g, x, [20.0], count=40)[0]  # exp(-kappa 20 / 2) = 5e-25
-    assert np.max(np.abs(late - analytic.steady_shape(g, x))) < 1e-12
+    assert np.max(np.abs(late - eigen.steady_shape(g, x))) < 1e-12
 
 
 def test_critical_damping_is_continuous():
     g = _groups(lam=5.38)
-    w1 = analytic.eigen(g, 60).omega[0]
+    w1 = eigen.eigen(g, 60).omega[0]
     c = _scaled(lam=5.38, eta=0.17)
     tr = [analytic.trace(c.replace(groups=dataclasses.replace(c.groups, kappa=2 * w1 * (1 + s))), count=60).w_star
           for s in (-1e-6, 0.0, 1e-6)]
@@ -217,8 +217,8 @@ def test_vacuum_undamped_response_is_particular_plus_free_modes():
     # expansion of the directly solved W. Identity for the same 60 modes: round-off (1e-9).
     c = _scaled(lam=5.38, periods=6.0, samples=3001)
     g, t = c.groups, c.time_grid()
-    e = analytic.eigen(g, 60)
-    xq, wq = analytic._gauss(float(e.a[-1]))
+    e = eigen.eigen(g, 60)
+    xq, wq = eigen._gauss(float(e.a[-1]))
     cw = (e.shapes(xq, adjoint=True) @ (wq * _harmonic_shape(g, 2 * math.pi, xq).real)) / e.norm_xy
     free = np.sin(np.outer(t, e.omega)) @ (-2 * math.pi * cw * e.shapes(np.ones(1))[:, 0] / e.omega)
     forced = _harmonic_shape(g, 2 * math.pi, np.ones(1))[0].real * np.sin(2 * math.pi * t)
@@ -264,7 +264,7 @@ def test_bad_station(station):
 @pytest.mark.parametrize("value", [-1.0, float("nan")])
 def test_bad_group_names_the_field(field, value):
     with pytest.raises(PipetteError, match=rf"^{field} = .*accepted: finite and >= 0"):
-        analytic.eigen(_groups(**{field: value}), 4)
+        eigen.eigen(_groups(**{field: value}), 4)
 
 
 @pytest.mark.parametrize("tip, zeta", [("free", 0.0), ("free", 1.0), ("spring", 1.204), ("pinned", 0.5), ("spring", 0.0)])
@@ -272,10 +272,10 @@ def test_closed_form_norms_and_projections_match_quadrature(tip, zeta):
     """eigen's Gram-matrix norms and boundary-term projections of f against direct Gauss
     quadrature of the same modes (the one place the integrals are formed), 400 modes."""
     g = _groups(lam=5.38, zeta=zeta, phi=7244.0 if tip == "spring" else 0.0, tip=tip)
-    e = analytic.eigen(g, 400)
-    xq, wq = analytic._gauss(float(e.a[-1]))
+    e = eigen.eigen(g, 400)
+    xq, wq = eigen._gauss(float(e.a[-1]))
     X, Y = e.shapes(xq), e.shapes(xq, adjoint=True)
-    f = analytic.steady_shape(g, xq)
+    f = eigen.steady_shape(g, xq)
     assert (X**2) @ wq == pytest.approx(1.0, abs=1e-12)
     assert (Y**2) @ wq == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose(np.sum(X * Y * wq, axis=1), e.norm_xy, rtol=0, atol=1e-12)
@@ -288,9 +288,9 @@ def test_gram_near_zero_b():
     """The basis Gram matrix where b = sqrt(a^2 - zeta/lam) -> 0 (series branch) and above it."""
     a = np.array([2.0, 2.0, 2.0, 2.0, 3.5, 40.0])
     b = np.array([0.0, 1e-7, 0.0999, 0.1001, 2.0, 39.0])
-    xq, wq = analytic._gauss(float(a.max()))
-    parts = np.array(analytic._basis_parts(a, b, xq, 0))
-    np.testing.assert_allclose(analytic._gram(a, b), np.einsum("imp,jmp,p->mij", parts, parts, wq), rtol=0, atol=1e-14)
+    xq, wq = eigen._gauss(float(a.max()))
+    parts = np.array(eigen._basis_parts(a, b, xq, 0))
+    np.testing.assert_allclose(eigen._gram(a, b), np.einsum("imp,jmp,p->mij", parts, parts, wq), rtol=0, atol=1e-14)
 
 
 def test_end_values_are_the_basis_at_the_ends():
@@ -298,11 +298,11 @@ def test_end_values_are_the_basis_at_the_ends():
     for small and large wavenumbers, b from 0 (series branch) to ~a."""
     a = np.array([1.9, 2.0, 3.0, 7.5, 60.0, 1200.0])
     b = np.array([1.9, 0.0, 5e-5, 7.0, 59.0, 1199.0])
-    d0, d1 = analytic._end_values(a, b)
+    d0, d1 = eigen._end_values(a, b)
     # _basis_parts forms cos(a x + k pi / 2): rounding the phase costs ~eps a (1.0e-13 at a = 1200)
     tol = 4 * np.finfo(float).eps * np.maximum(a, 1.0)[:, None]
     for k in range(4):
-        ref = np.stack(analytic._basis_parts(a, b, np.array([0.0, 1.0]), k), axis=-1)
+        ref = np.stack(eigen._basis_parts(a, b, np.array([0.0, 1.0]), k), axis=-1)
         scale = np.abs(ref).max(axis=(1, 2))[:, None]
         assert np.all(np.abs(d0[k] - ref[:, 0, :]) / scale <= tol)
         assert np.all(np.abs(d1[k] - ref[:, 1, :]) / scale <= tol)

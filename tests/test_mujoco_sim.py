@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-from icsi_pipette.compare import analytic, metrics
+from icsi_pipette.compare import analytic, eigen, metrics
 from icsi_pipette.errors import SimulationError
 from icsi_pipette.models import casefile, pipette
 from icsi_pipette.models.params import Case
@@ -115,7 +115,7 @@ def test_drag_alone_gives_the_modal_damping_ratio():
     # (mass-proportional). Tolerance 0.5 % (the plain N = 12 chain's omega_1 is 0.3 % low; the
     # calibrated one matches it, measured 4e-8); the decay itself is exact (Euler-corrected drag).
     kappa = 1.0
-    omega_exact = analytic.modes(_scaled({"lambda": 0.47, "kappa": kappa}), count=1)[0].omega
+    omega_exact = eigen.modes(_scaled({"lambda": 0.47, "kappa": kappa}), count=1)[0].omega
     ratio, omega = _decay(kappa)
     assert ratio == pytest.approx(kappa / (2 * omega_exact), rel=5e-3)
     assert omega == pytest.approx(omega_exact, rel=5e-3)
@@ -138,7 +138,7 @@ def test_first_three_frequencies_at_default_segments(tip):
     # (measured ~1e-10 with the spectrum calibration: the Euler-equivalent modes are matched exactly)
     extra = {"free": {}, "spring": {"phi": 32.6, "zeta": 1.2}, "pinned": {"zeta": 1.2}}[tip]
     c = _scaled({"lambda": 5.38, "kappa": 64.4, "tip": tip, **extra})
-    exact = [m.omega for m in analytic.modes(c, count=3)]
+    exact = [m.omega for m in eigen.modes(c, count=3)]
     got = [m.omega for m in run.modes(c, count=3)]
     np.testing.assert_allclose(got, exact, rtol=5e-3)
 

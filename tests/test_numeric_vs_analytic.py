@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from beam_roots import cantilever_wavenumbers
 
-from icsi_pipette.compare import analytic, metrics, numeric
+from icsi_pipette.compare import analytic, eigen, metrics, numeric
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
@@ -52,7 +52,7 @@ def test_large_follower_load():
     # 70 % of the flutter load (zeta_cr = 37.18 lam at phi = 32.6, from both solvers): the modes are
     # far from orthogonal; the analytic side needs its adjoint (biorthogonal) projection
     c = casefile.load("fig6_empty")
-    zeta = 0.7 * analytic.critical_load(c.groups)
+    zeta = 0.7 * eigen.critical_load(c.groups)
     assert _e_max(_designed("fig6_empty", zeta=zeta)) < TOL
 
 
@@ -60,7 +60,7 @@ def test_critical_load_agrees():
     # flutter (spring) and buckling (pinned) thresholds: FE modes fail just above, work just below
     for tip, phi in (("spring", 32.6), ("pinned", 0.0)):
         c = _designed("fig6_empty", tip=tip, phi=phi)
-        crit = analytic.critical_load(c.groups)
+        crit = eigen.critical_load(c.groups)
         below = c.replace(groups=dataclasses.replace(c.groups, zeta=crit * (1 - 1e-4)))
         above = c.replace(groups=dataclasses.replace(c.groups, zeta=crit * (1 + 1e-4)))
         numeric.modes(below, count=3, elements=6, degree=20)
@@ -72,7 +72,7 @@ def test_pinned_tip():
     # pinned tip with half the buckling load (self-adjoint: zeta w'(1) v(1) drops out); the tip
     # itself is identically 0 on both sides, so compare at mid-span
     c = _designed("fig6_mercury", tip="pinned", phi=0.0)
-    c = c.replace(groups=dataclasses.replace(c.groups, zeta=0.5 * analytic.critical_load(c.groups)))
+    c = c.replace(groups=dataclasses.replace(c.groups, zeta=0.5 * eigen.critical_load(c.groups)))
     assert _e_max(c, station=0.5) < TOL
 
 
@@ -124,8 +124,8 @@ def test_modes_one_to_five(name, zeta_frac):
     # bisection on the 4x4 determinant), so 1e-8 is far above either error
     c = casefile.load(name)
     if zeta_frac is not None:
-        c = c.replace(groups=dataclasses.replace(c.groups, zeta=zeta_frac * analytic.critical_load(c.groups)))
-    a = np.array([m.omega for m in analytic.modes(c, count=5)])
+        c = c.replace(groups=dataclasses.replace(c.groups, zeta=zeta_frac * eigen.critical_load(c.groups)))
+    a = np.array([m.omega for m in eigen.modes(c, count=5)])
     n = np.array([m.omega for m in numeric.modes(c, count=5)])
     np.testing.assert_allclose(n, a, rtol=1e-8)
     np.testing.assert_allclose([m.damping_ratio for m in numeric.modes(c, count=5)], c.groups.kappa / (2 * a), rtol=1e-8)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from icsi_pipette import cli
-from icsi_pipette.compare import analytic, metrics, nonlinear, numeric
+from icsi_pipette.compare import analytic, eigen, metrics, nonlinear, numeric
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
@@ -114,7 +114,7 @@ def test_analytic_refuses_but_modes_stay():
     spring = casefile.from_dict({**_drag(), "membrane": {"contact": "spring", "stiffness": 0.45}})
     with pytest.raises(PipetteError, match="no modal solution"):
         analytic.shear_force(spring)
-    m = analytic.modes(c, count=2)  # the drag's slope is 0 at rest: the undamped modes
+    m = eigen.modes(c, count=2)  # the drag's slope is 0 at rest: the undamped modes
     assert m[0].omega == pytest.approx(8.155, rel=1e-3) and m[0].damping_ratio == 0.0
     with pytest.raises(PipetteError, match="linear path"):
         numeric.solve(c, np.array([1.0]))

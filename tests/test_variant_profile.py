@@ -1,12 +1,14 @@
 """Variant "profile": tapered tip and partial mercury column (docs/variants/profile.md)."""
 
+import json
 import math
+import pathlib
 
 import mujoco
 import numpy as np
 import pytest
 
-from icsi_pipette.compare import analytic, metrics, numeric
+from icsi_pipette.compare import analytic, eigen, metrics, numeric
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import casefile, chain
 from icsi_pipette.sim import chain_design, physics
@@ -132,7 +134,7 @@ def test_fem_trace_converges_in_p_for_taper_and_column():
 # ----------------------------------------------------------------------------- refusals
 def test_analytic_refuses_a_profiled_case():
     c = make("fig6_mercury", fill__column_length=0.5 * L)
-    for fn in (analytic.modes, analytic.trace, analytic.spectrum, analytic.shear_force):
+    for fn in (eigen.modes, analytic.trace, analytic.spectrum, analytic.shear_force):
         with pytest.raises(PipetteError, match="not a uniform tip; use --method numeric"):
             fn(c)
 
@@ -228,11 +230,17 @@ def test_calibration_cache_keys_on_the_profile():
 
 
 # ----------------------------------------------------------------------------- study
-@pytest.mark.parametrize("variant", ["partial-fill", "taper"])
-def test_study_quick(variant, tmp_path):
+@pytest.fixture(scope="module", params=["partial-fill", "taper"])
+def study(request, tmp_path_factory):
+    """(variant, its quick summary, the folder studies.run wrote): one run per variant for the tests below."""
     from icsi_pipette import studies
 
-    s = studies.run(variant, tmp_path, quick=True)
+    out = tmp_path_factory.mktemp(request.param)
+    return request.param, studies.run(request.param, out, quick=True), out
+
+
+def test_study_quick(study):
+    variant, s, tmp_path = study
     for f in s["files"]:
         assert (tmp_path / f.split("/")[-1]).stat().st_size > 10_000
     for series in s["series"].values():
@@ -248,3 +256,14 @@ def test_study_quick(variant, tmp_path):
         # the tapered empty tip: omega_1 rises (less mass at the tip), omega_2 falls
         om = np.array(s["series"]["fig5 empty"]["omega"])
         assert np.all(np.diff(om[:, 0]) > 0) and np.all(np.diff(om[:, 1]) < 0)
+
+
+def test_study_run_writes_the_summary_json_and_the_pngs(study):
+    # studies.run, the one registry entry point, leaves OUT/summary.json (the returned summary) and the figures
+    variant, s, out = study
+    written = json.loads((out / "summary.json").read_text())
+    assert set(written) == set(s) and {"files", "series", "mujoco_overlay"} <= set(written)
+    assert written == json.loads(json.dumps(s, default=float))
+    assert written["variant"] == variant and written["files"] == [str(out / f"variant_{variant.replace('-', '_')}.png")]
+    for f in written["files"]:
+        assert pathlib.Path(f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from icsi_pipette import cli
-from icsi_pipette.compare import analytic, numeric, tilt
+from icsi_pipette.compare import analytic, eigen, numeric, tilt
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import casefile, pipette
 from icsi_pipette.sim import chain_design, run
@@ -73,7 +73,7 @@ def test_planar_entry_points_refuse_a_3d_case():
     from icsi_pipette.sim import comparison
 
     spec_3d = pipette.build(c, chain_design.design_3d(c))
-    for call in (lambda: analytic.profiles(c, [1.0]), lambda: analytic.spectrum(c), lambda: analytic.modes(c),
+    for call in (lambda: analytic.profiles(c, [1.0]), lambda: analytic.spectrum(c), lambda: eigen.modes(c),
                  lambda: analytic.shear_force(c), lambda: numeric.modes(c), lambda: numeric.profiles(c, [1.0]),
                  lambda: run.modes(c), lambda: run.profiles(c, [1.0]), lambda: run.shear_force(c),
                  lambda: comparison.compare_case(c), lambda: chain_design.design(c),

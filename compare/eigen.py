@@ -1,0 +1,422 @@
+"""The beam's eigen-solution: modes, adjoint modes, static shape and the critical (flutter/buckling) load.
+
+    lam X^(4) + zeta X" = omega^2 X on 0 < x < 1,  X(0) = X'(0) = 0,  X"(1) = 0  and the tip row
+    (free: X"'(1) = 0 | spring: X"'(1) = phi X(1) | pinned: X(1) = 0).
+
+The modes are written in the stable basis {cos ax, sin ax, (e^{-bx} + e^{-b(1-x)})/2,
+(e^{-b(1-x)} - e^{-bx})/2 (/b for b < 1)} with omega^2 = lam a^2 b^2, b^2 = a^2 - zeta/lam (no
+cancellation at large wavenumbers); the follower load makes the operator non-self-adjoint, so the
+adjoint modes Y_n come with them (docs/ANALYTIC.md). compare/analytic.py builds the time response on it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Sequence
+
+import numpy as np
+
+from icsi_pipette.errors import PipetteError
+from icsi_pipette.models.params import Case, Groups, planar_only
+from icsi_pipette.results import Mode
+from icsi_pipette.roots import bracketed_roots
+
+BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
+
+
+MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
+
+
+PROJECTIONS = ("adjoint", "paper")
+
+
+def _basis_parts(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
+    """k-th x-derivative of the four basis functions: four (M, P) arrays for a, b (M,) and x (P,).
+
+    cos(ax), sin(ax), c3 = (e^{-bx} + e^{-b(1-x)})/2, c4 = g (e^{-b(1-x)} - e^{-bx})/(2b) with
+    g = max(b, 1): bounded by 1 for every b >= 0 (no cosh/sinh growth, no 0/0 at b = 0).
+    """
+    a = np.asarray(a, float)[:, None]
+    b = np.asarray(b, float)[:, None]
+    x = np.asarray(x, float)[None, :]
+    ph = k * math.pi / 2
+    c1 = a**k * np.cos(a * x + ph)
+    c2 = a**k * np.sin(a * x + ph)
+    e1, e2 = np.exp(-b * x), np.exp(-b * (1.0 - x))
+    c3 = ((-b) ** k * e1 + b**k * e2) / 2
+    g = np.maximum(b, 1.0)
+    if k == 0:
+        small = b[:, 0] < 1e-4
+        c4 = g * (e2 - e1) / (2 * np.where(small[:, None], 1.0, b))
+        if small.any():  # (e^{-b(1-x)} - e^{-bx}) / (2b) by its series: no 0/0
+            bs, z = b[small], b[small] * (x - 0.5)
+            c4[small] = g[small] * np.exp(-bs / 2) * (x - 0.5) * (1 + z * z / 6)
+    else:
+        c4 = g * b ** (k - 1) * (e2 - (-1) ** k * e1) / 2
+    return tuple(np.broadcast_to(c, np.broadcast_shapes(a.shape, x.shape)) for c in (c1, c2, c3, c4))
+
+
+def _combine(parts: tuple[np.ndarray, ...], c: np.ndarray) -> np.ndarray:
+    """sum_j parts_j c_j: (M, P) for basis parts (M, P) x 4 and coefficients c (M, 4)."""
+    out = parts[0] * c[:, 0, None]
+    for j in (1, 2, 3):
+        out += parts[j] * c[:, j, None]
+    return out
+
+
+def _b_of_a(a: np.ndarray, alpha2: float) -> np.ndarray:
+    return np.sqrt(np.maximum(np.asarray(a, float) ** 2 - alpha2, 0.0))
+
+
+def _end_values(a: np.ndarray, b: np.ndarray, orders0: Sequence[int] = (0, 1, 2, 3),
+                orders1: Sequence[int] = (0, 1, 2, 3)) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+    """_basis_parts stacked at x = 0 (derivatives orders0) and x = 1 (orders1): dicts k -> (M, 4).
+
+    The same formulas written for the two end points, from one cos, sin and exp per root: the
+    root search evaluates these rows ~40 times per eigen-solve, and through _basis_parts the Fig. 7
+    analytic column took 31.4 s instead of 20.6 s (tests/test_analytic.py checks the two agree)."""
+    ca, sa, eb = np.cos(a), np.sin(a), np.exp(-b)
+    g = np.maximum(b, 1.0)
+    small = b < 1e-4
+    bs = np.where(small, 1.0, b)
+    # the 0/0-free c4 at x = 0 and 1: -/+ e^{-b/2} (1 + b^2/24) / 2 for small b (_basis_parts' series)
+    half = np.exp(-b / 2) * (1 + b * b / 24) / 2
+    ends = []
+    for x0, orders, e1, e2, trig in ((True, orders0, 1.0, eb, ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))),
+                                     (False, orders1, eb, 1.0, ((ca, sa), (-sa, ca), (-ca, -sa), (sa, -ca)))):
+        rows = {}
+        for k in orders:
+            ak = a**k
+            r = np.empty(a.shape + (4,))
+            r[:, 0], r[:, 1] = ak * trig[k][0], ak * trig[k][1]
+            r[:, 2] = ((-b) ** k * e1 + b**k * e2) / 2
+            if k == 0:
+                r[:, 3] = g * np.where(small, -half if x0 else half, (e2 - e1) / (2 * bs))
+            else:
+                r[:, 3] = g * b ** (k - 1) * (e2 - (-1) ** k * e1) / 2
+            rows[k] = r
+        ends.append(rows)
+    return ends[0], ends[1]
+
+
+def _bc_matrix(a: np.ndarray, alpha2: float, phi: float, tip: str, *, adjoint: bool = False) -> np.ndarray:
+    """Boundary-condition matrices (G, 4, 4) at spatial wavenumbers a (G,), rows scaled to O(1).
+
+    Direct: X(0), X'(0), X''(1), tip row (free X'''(1); spring X'''(1) - phi X(1); pinned X(1)).
+    Adjoint (spring/free): Y(0), Y'(0), Y''(1) + alpha^2 Y(1), Y'''(1) + alpha^2 Y'(1) - phi Y(1);
+    pinned: self-adjoint (same rows as the direct problem).
+    """
+    a = np.atleast_1d(np.asarray(a, float))
+    b = _b_of_a(a, alpha2)
+    s = np.maximum(a, 1.0)[:, None]
+    d0, d1 = _end_values(a, b, (0, 1), (0, 1, 2, 3))
+    rows = [d0[0], d0[1] / s]
+    if tip == "pinned":
+        rows += [d1[2] / s**2, d1[0]]
+    elif not adjoint:
+        rows += [d1[2] / s**2, (d1[3] - phi * d1[0]) / (s**3 + phi)]
+    else:
+        rows += [(d1[2] + alpha2 * d1[0]) / (s**2 + alpha2),
+                 (d1[3] + alpha2 * d1[1] - phi * d1[0]) / (s**3 + alpha2 * s + phi)]
+    return np.stack(rows, axis=1)
+
+
+def _det(a: np.ndarray, alpha2: float, phi: float, tip: str) -> np.ndarray:
+    return np.linalg.det(_bc_matrix(a, alpha2, phi, tip))
+
+
+def _expected_index(a: float, tip: str) -> int:
+    """Mode number of a root at large a: cos a ~ 0 (clamped-free/spring), tan a ~ 1 (pinned)."""
+    return int(round(a / math.pi + (0.5 if tip != "pinned" else -0.25)))
+
+
+def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -> list[float]:
+    """All roots of the BC determinant in (lo, hi]: sign changes on a grid of step h, plus local
+    minima of |D| that dip through zero (two roots closer than h, e.g. near coalescence), which a
+    64-fold denser local sampling resolves."""
+    grid = np.arange(lo, hi + h, h)
+    d = _det(grid, alpha2, phi, tip)
+    a_lo, a_hi = [grid[:-1][d[:-1] * d[1:] < 0]], [grid[1:][d[:-1] * d[1:] < 0]]
+    exact = list(grid[d == 0.0])
+    ad = np.abs(d)
+    same = (np.sign(d[:-2]) == np.sign(d[1:-1])) & (np.sign(d[1:-1]) == np.sign(d[2:]))
+    for i in np.flatnonzero((ad[1:-1] < ad[:-2]) & (ad[1:-1] < ad[2:]) & same) + 1:
+        sub = np.linspace(grid[i - 1], grid[i + 1], 129)
+        ds = _det(sub, alpha2, phi, tip)
+        ch = ds[:-1] * ds[1:] < 0
+        a_lo.append(sub[:-1][ch])
+        a_hi.append(sub[1:][ch])
+    roots = bracketed_roots(lambda x: _det(x, alpha2, phi, tip), np.concatenate(a_lo), np.concatenate(a_hi))
+    return sorted(list(roots) + exact)
+
+
+def _scan_top(alpha2: float, phi: float, tip: str, count: int) -> float:
+    # far enough that the asymptotic mode index holds (spring: a^3 >> phi; load: a >> alpha^2)
+    return max((count + 3) * math.pi, 20.0 * phi ** (1 / 3), 10.0 * alpha2, 12.0)
+
+
+def _stable_roots(alpha2: float, phi: float, tip: str, count: int) -> np.ndarray | None:
+    """The first `count` real roots a_n > alpha, or None if some are missing (flutter/divergence)."""
+    # a = 0 is a spurious root of the determinant (the sin column vanishes); every real root lies
+    # above a = 1.875 at zeta = 0 and above alpha otherwise, so the scan starts at max(alpha, 0.5)
+    lo = max(math.sqrt(alpha2) * (1 + 1e-12) + 1e-12, 0.5)
+    hi = _scan_top(alpha2, phi, tip, count)
+    # A missed root (two closer than the grid step, near coalescence) breaks the count against the
+    # asymptotic mode index; only then is the 4x finer scan paid for.
+    for h in (math.pi / 16, math.pi / 64):
+        roots = _scan(alpha2, phi, tip, lo, hi, h)
+        if roots and len(roots) == _expected_index(roots[-1], tip) and len(roots) >= count:
+            return np.array(roots[:count])
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def _critical_alpha2(phi: float, tip: str) -> float:
+    """Smallest zeta/lam at which real modes are lost (flutter for follower loads, buckling pinned)."""
+    lo, hi = 0.0, 1.0
+    while _stable_roots(hi, phi, tip, 3) is not None:
+        lo, hi = hi, 2 * hi
+        if hi > 1e4:
+            return math.inf
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable_roots(mid, phi, tip, 3) is not None else (lo, mid)
+        if hi - lo < 1e-6 * hi:
+            break
+    return lo
+
+
+def critical_load(groups: Groups) -> float:
+    """The zeta at which the tip loses stability for these lam, phi, tip (flutter / buckling)."""
+    return groups.lam * _critical_alpha2(float(groups.phi), groups.tip)
+
+
+@functools.lru_cache(maxsize=64)
+def _roots(alpha2: float, phi: float, tip: str, count: int, zeta: float, lam: float) -> np.ndarray:
+    roots = _stable_roots(alpha2, phi, tip, count)
+    if roots is None:
+        y = lam * _critical_alpha2(phi, tip)
+        kind = "buckling" if tip == "pinned" else "flutter"
+        raise PipetteError(f"zeta = {zeta:g} exceeds the {kind} load ~{y:.4g} for this case "
+                           f"(lam = {lam:g}, phi = {phi:g}, tip = {tip}; accepted: zeta < {y:.4g})")
+    return roots
+
+
+def _static_basis(alpha: float, x: np.ndarray, k: int) -> np.ndarray:
+    """k-th derivative of {(1 - cos ax)/a^2, (ax - sin ax)/a^3, x, 1}: (P, 4). Spans the
+    paper's {cos, sin, x, 1} for a > 0 and tends to {x^2/2, x^3/6, x, 1} at a = 0."""
+    x = np.asarray(x, float)
+    ax = alpha * x
+    sinc = x * np.sinc(ax / math.pi)  # sin(ax)/a
+    omc = 0.5 * x * x * np.sinc(ax / (2 * math.pi)) ** 2  # (1 - cos ax)/a^2
+    if alpha * np.max(np.abs(x), initial=0.0) < 0.1:
+        y = ax * ax
+        amsin = x**3 / 6 * (1 - y / 20 * (1 - y / 42 * (1 - y / 72)))
+    else:
+        amsin = (ax - np.sin(ax)) / alpha**3
+    cos, one, zero = np.cos(ax), np.ones_like(x), np.zeros_like(x)
+    cols = {
+        0: (omc, amsin, x, one),
+        1: (sinc, omc, one, zero),
+        2: (cos, sinc, zero, zero),
+        3: (-alpha**2 * sinc, cos, zero, zero),
+    }[k]
+    return np.stack(cols, axis=-1)
+
+
+@functools.lru_cache(maxsize=256)
+def _static_coefficients(groups: Groups) -> np.ndarray:
+    alpha = math.sqrt(groups.zeta / groups.lam)
+    zero, one = np.zeros(1), np.ones(1)
+    rows = [_static_basis(alpha, zero, 0)[0], _static_basis(alpha, zero, 1)[0], _static_basis(alpha, one, 2)[0]]
+    if groups.tip == "free":
+        rows.append(_static_basis(alpha, one, 3)[0])
+    elif groups.tip == "spring":
+        rows.append(_static_basis(alpha, one, 3)[0] - groups.phi * _static_basis(alpha, one, 0)[0])
+    else:
+        rows.append(_static_basis(alpha, one, 0)[0])
+    return np.linalg.solve(np.array(rows), np.array([1.0, 0.0, 0.0, 0.0]))
+
+
+def steady_shape(groups: Groups, x: np.ndarray, *, derivative: int = 0) -> np.ndarray:
+    """f(x) (P,): the static deflection for a unit base offset, lam f'''' + zeta f'' = 0,
+    f(0) = 1, f'(0) = 0, f''(1) = 0 and the tip condition (eq. 18-20)."""
+    alpha = math.sqrt(groups.zeta / groups.lam)
+    return _static_basis(alpha, np.atleast_1d(x), derivative) @ _static_coefficients(groups)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class EigenSolution:
+    """Modes and adjoint modes of one Groups. Arrays are (M,) per mode unless noted.
+
+    a, b: spatial wavenumbers; omega: natural frequencies (rad per unit t*); cx, cy: (M, 4)
+    basis coefficients of X_n (int X^2 = 1) and Y_n (int Y^2 = 1, int X_n Y_n > 0);
+    norm_xy = int X_n Y_n; gamma (adjoint projection of f), gamma_paper (int f X_n / int X_n^2);
+    biorthogonality: max |int X_m Y_n| (m != n) over unit-norm modes.
+    """
+
+    groups: Groups
+    a: np.ndarray
+    b: np.ndarray
+    omega: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    norm_xy: np.ndarray
+    gamma: np.ndarray
+    gamma_paper: np.ndarray
+    biorthogonality: float
+
+    def shapes(self, x: np.ndarray, *, derivative: int = 0, adjoint: bool = False) -> np.ndarray:
+        """X_n(x) (or Y_n): (M, P)."""
+        c = self.cy if adjoint else self.cx
+        return _combine(_basis_parts(self.a, self.b, np.atleast_1d(x), derivative), c)
+
+    def coefficients(self, projection: str) -> np.ndarray:
+        """gamma_n (M,) of the adjoint projection, or the paper's int f X_n / int X_n^2."""
+        _check_projection(projection)
+        return self.gamma if projection == "adjoint" else self.gamma_paper
+
+
+def _check_projection(projection: str) -> None:
+    if projection not in PROJECTIONS:
+        raise PipetteError(f"projection = {projection!r}: accepted: {', '.join(PROJECTIONS)}")
+
+
+def _null_vectors(a: np.ndarray, alpha2: float, phi: float, tip: str, adjoint: bool) -> np.ndarray:
+    _, _, vh = np.linalg.svd(_bc_matrix(a, alpha2, phi, tip, adjoint=adjoint))
+    return vh[:, -1, :]
+
+
+@functools.lru_cache(maxsize=16)
+def _gauss(a_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Composite 24-point Gauss-Legendre on [0, 1] with panels of width w <= 16 / (2 a_max): the
+    products X_m Y_n (frequency <= 2 a_max) are integrated to ~1e-16 (error ~ (a w / 2)^48 / 48!)."""
+    panels = max(1, math.ceil(2 * a_max / 16))
+    x, w = np.polynomial.legendre.leggauss(24)
+    edges = np.linspace(0.0, 1.0, panels + 1)
+    half = np.diff(edges) / 2
+    xs = (edges[:-1, None] + half[:, None] * (x[None, :] + 1)).ravel()
+    ws = (half[:, None] * w[None, :]).ravel()
+    return xs, ws
+
+
+def _check_groups(groups: Groups) -> None:
+    if not (groups.lam > 0 and math.isfinite(groups.lam)):
+        raise PipetteError(f"lam = {groups.lam}: accepted: > 0")
+    for name in ("zeta", "kappa", "phi"):
+        v = getattr(groups, name)
+        if not (0 <= v < math.inf):  # written so that NaN fails too
+            raise PipetteError(f"{name} = {v}: accepted: finite and >= 0")
+    if groups.tip not in ("free", "spring", "pinned"):
+        raise PipetteError(f"tip = {groups.tip!r}: accepted: free, spring, pinned")
+
+
+def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """int_0^1 phi_i phi_j dx of each mode's four basis functions: (M, 4, 4), in closed form.
+
+    With E1 = e^{-bx}, E2 = e^{-b(1-x)}: phi_3 = (E1 + E2)/2, phi_4 = g (E2 - E1)/(2b); the
+    differences that cancel as b -> 0 are written with (1 - e^{-b})/b and sinh(b)/b - 1."""
+    ca, sa, s2a = np.cos(a), np.sin(a), np.sin(2 * a)
+    eb = np.exp(-b)
+    g = np.maximum(b, 1.0)
+    d = a * a + b * b
+    pos = b > 0
+    bp = np.where(pos, b, 1.0)
+    e1b = np.where(pos, -np.expm1(-b) / bp, 1.0)  # (1 - e^{-b}) / b
+    c1, s1 = (b - eb * (b * ca - a * sa)) / d, (a - eb * (a * ca + b * sa)) / d  # int cos E1, sin E1
+    c2, s2 = (b * ca + a * sa - b * eb) / d, (b * sa - a * ca + a * eb) / d  # int cos E2, sin E2
+    q = np.where(pos, -np.expm1(-2 * b) / (2 * bp), 1.0)  # int E1^2 = int E2^2; int E1 E2 = e^{-b}
+    # (int E1^2 - int E1 E2) / b^2 = e^{-b} (sinh(b)/b - 1) / b^2: its series below b = 0.1
+    small = b < 0.1
+    bb = np.where(small, b, 0.0) ** 2
+    series = (1 + bb / 20 * (1 + bb / 42 * (1 + bb / 72 * (1 + bb / 110)))) / 6
+    qp_b2 = np.where(small, eb * series, (q - eb) / np.where(small, 1.0, b * b))
+    out = np.empty(a.shape + (4, 4))
+    out[:, 0, 0] = 0.5 + s2a / (4 * a)
+    out[:, 1, 1] = 0.5 - s2a / (4 * a)
+    out[:, 0, 1] = sa * sa / (2 * a)
+    out[:, 0, 2], out[:, 1, 2] = (c1 + c2) / 2, (s1 + s2) / 2
+    out[:, 0, 3] = g * ((ca - 1) * (1 + eb) + a * sa * e1b) / (2 * d)  # g (c2 - c1) / (2b)
+    out[:, 1, 3] = g * (sa * (1 + eb) - a * (ca + 1) * e1b) / (2 * d)  # g (s2 - s1) / (2b)
+    out[:, 2, 2] = (q + eb) / 2
+    out[:, 3, 3] = g * g * qp_b2 / 2
+    out[:, 2, 3] = 0.0  # (E1 + E2)(E2 - E1) integrates to zero (x -> 1 - x symmetry)
+    for i, j in ((0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)):
+        out[:, j, i] = out[:, i, j]
+    return out
+
+
+def _projections(groups: Groups, omega: np.ndarray, cx: np.ndarray, cy: np.ndarray, d0: list[np.ndarray],
+                 d1: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """int f Y_n and int f X_n (M,) from boundary terms (no quadrature; docs/ANALYTIC.md).
+
+    f is static (L f = 0 with L = lam d^4/dx^4 + zeta d^2/dx^2) and L X_n = omega_n^2 X_n (Y_n
+    alike), so integrating int Y_n L f = 0 by parts leaves omega_n^2 int f Y_n = -[B]_0^1 with
+    B = lam (Y f3 - Y1 f2 + Y2 f1 - Y3 f) + zeta (Y f1 - Y1 f) (digits: derivative orders). At
+    x = 0 (Y = Y1 = 0, f = 1, f1 = 0) B = -lam Y3(0); at x = 1 the adjoint conditions make B
+    vanish. For X_n, which has f's (direct) conditions, B(1) = zeta (X f1 - X1 f)(1). So
+        int f Y_n = -lam Y_n3(0) / omega_n^2,   int f X_n = -(lam X_n3(0) + zeta (X_n f1 - X_n1 f)(1)) / omega_n^2."""
+    lam, zeta = groups.lam, groups.zeta
+    w2 = omega * omega
+    one = np.ones(1)
+    f1, df1 = steady_shape(groups, one)[0], steady_shape(groups, one, derivative=1)[0]
+    y3 = np.einsum("mj,mj->m", d0[3], cy)
+    x3 = np.einsum("mj,mj->m", d0[3], cx)
+    x1, dx1 = np.einsum("mj,mj->m", d1[0], cx), np.einsum("mj,mj->m", d1[1], cx)
+    return -lam * y3 / w2, -(lam * x3 + zeta * (x1 * df1 - dx1 * f1)) / w2
+
+
+@functools.lru_cache(maxsize=64)
+def eigen(groups: Groups, count: int = MIN_MODES) -> EigenSolution:
+    """The first `count` modes, adjoint modes and projections of f (cached per frozen Groups)."""
+    _check_groups(groups)
+    if not 1 <= count <= 2000:
+        raise PipetteError(f"count = {count}: accepted: 1 to 2000")
+    alpha2 = groups.zeta / groups.lam
+    phi = float(groups.phi) if groups.tip == "spring" else 0.0
+    a = _roots(alpha2, phi, groups.tip, count, groups.zeta, groups.lam)
+    b = _b_of_a(a, alpha2)
+    omega = math.sqrt(groups.lam) * a * b
+    cx = _null_vectors(a, alpha2, phi, groups.tip, False)
+    cy = cx.copy() if (groups.tip == "pinned" or alpha2 == 0.0) else _null_vectors(a, alpha2, phi, groups.tip, True)
+    # norms and projections in closed form (no quadrature grid growing with the mode count):
+    # the basis's Gram matrices, and f's projections from boundary terms (_projections)
+    gram = _gram(a, b)
+    nx = np.sqrt(np.einsum("mi,mij,mj->m", cx, gram, cx))
+    ny = np.sqrt(np.einsum("mi,mij,mj->m", cy, gram, cy))
+    d0, d1 = _end_values(a, b)
+    tipval = np.einsum("mj,mj->m", d1[0], cx) / nx
+    slope = np.einsum("mj,mj->m", d1[1], cx) / nx
+    sx = np.where(np.abs(tipval) > 1e-6, np.sign(tipval), np.sign(slope))
+    cx, cy = cx * (sx / nx)[:, None], cy / ny[:, None]
+    norm_xy = np.einsum("mi,mij,mj->m", cx, gram, cy)
+    sy = np.sign(norm_xy)
+    cy, norm_xy = cy * sy[:, None], norm_xy * sy
+    fy, gamma_paper = _projections(groups, omega, cx, cy, d0, d1)
+    gamma = fy / norm_xy
+    # biorthogonality (a check on the roots and null vectors) by quadrature over the first modes
+    k = min(len(a), BIORTHOGONALITY_MODES)
+    xq, wq = _gauss(float(a[k - 1]))
+    parts = _basis_parts(a[:k], b[:k], xq, 0)
+    G = (_combine(parts, cx[:k]) * wq) @ _combine(parts, cy[:k]).T
+    off = G - np.diag(np.diag(G))
+    return EigenSolution(groups=groups, a=a, b=b, omega=omega, cx=cx, cy=cy, norm_xy=norm_xy, gamma=gamma,
+                         gamma_paper=gamma_paper, biorthogonality=float(np.max(np.abs(off), initial=0.0)))
+
+
+def _require_uniform(case: Case) -> None:
+    """The eigenfunctions here are the uniform beam's: a profiled section (Case.profile) is refused."""
+    if case.profile is not None:
+        raise PipetteError(f"analytic: {case.name} has a profiled section (tapered tip or partial fill column), "
+                           "not a uniform tip; use --method numeric")
+
+
+def modes(case: Case, *, count: int = 10) -> list[Mode]:
+    """The first `count` natural modes: omega_n (rad per unit t*), damping ratio kappa/(2 omega_n)."""
+    _require_uniform(case)
+    planar_only(case, "analytic modes (3D: each principal plane, compare/tilt.py planes)")
+    g = case.groups
+    e = eigen(g, max(count, 1))
+    return [Mode(n=i + 1, omega=float(w), damping_ratio=float(g.kappa / (2 * w))) for i, w in enumerate(e.omega[:count])]
