@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import pathlib
 import tomllib
@@ -18,6 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from icsi_pipette.errors import CaseError
+from icsi_pipette.models import plausible
 from icsi_pipette.models.excitation import KINDS, ONSETS, BaseMotion
 from icsi_pipette.models.materials import FILL_NAMES, FILLS, GLASS
 from icsi_pipette.models.params import (
@@ -94,6 +96,13 @@ class _Table:
             raise self._fail(key, f"{v!r} is not one of {', '.join(options)}")
         return v
 
+    def boolean(self, key: str, default: bool) -> bool:
+        self.used.add(key)
+        v = self.data.get(key, default)
+        if not isinstance(v, bool):
+            raise self._fail(key, f"must be true or false, got {v!r}")
+        return v
+
     def string(self, key: str) -> str | None:
         self.used.add(key)
         v = self.data.get(key)
@@ -168,14 +177,20 @@ def with_changes(spec: str | pathlib.Path, changes: Mapping[str, Any], *, name: 
     value a whole (new) table. name: the new case's name (default: the file's).
     """
     path = resolve(spec)
-    data = read_toml(path)
+    return _reread(read_toml(path), str(path), name or path.stem, path.parent, changes)
+
+
+def _reread(data: dict[str, Any], where: str, name: str, base_dir: pathlib.Path | None,
+            changes: Mapping[str, Any]) -> Case:
+    """from_dict of a copy of `data` with the dotted `changes` applied (Case.replace, with_changes)."""
+    data = copy.deepcopy(data)
     for key, value in changes.items():
         if value is None:
-            unset(data, key, f"{path}: {key}")
+            unset(data, key, f"{where}: {key}")
         else:
-            assign(data, key, copy.deepcopy(value), f"{path}: {key}")
-    where = f"{path} (with {', '.join(changes)})" if changes else str(path)
-    return from_dict(data, where=where, name=name or path.stem, base_dir=path.parent)
+            assign(data, key, copy.deepcopy(value), f"{where}: {key}")
+    return from_dict(data, where=f"{where} (with {', '.join(changes)})" if changes else where, name=name,
+                     base_dir=base_dir)
 
 
 def assign(data: dict[str, Any], path: str, value: Any, where: str) -> None:
@@ -210,7 +225,9 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
             raise CaseError(f"{where}: [{key}]: unknown table (accepted: {', '.join(_ALL_TABLES)})")
     meta = _Table("case", data.get("case", {}), where)
     name = meta.string("name") or name
-    meta.string("description")
+    description = meta.string("description")
+    # the plausible-range checks of models/plausible.py (physical cases); false = deliberate
+    check_ranges = meta.boolean("check_ranges", True)
     meta.done()
 
     physical_given = [t for t in _PHYSICAL_TABLES if t in data]
@@ -228,7 +245,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
     else:
         if "pipette" not in data:
             raise CaseError(f"{where}: [pipette]: missing (or give the groups in [scaled])")
-        physical, profile, drag = _read_physical(data, where)
+        physical, profile, drag = _read_physical(data, where, check_ranges=check_ranges)
         groups = physical.groups()
         base = _read_base_physical(data, physical, where, base_dir)
         tilt = _read_tilt(data, where, groups, base, physical)
@@ -270,24 +287,33 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
         holder, pulse = _read_holder_pulse(data, groups, physical, where)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
                 mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
-                holder=holder, pulse=pulse, profile=profile, tilt=tilt, drag=drag)
+                holder=holder, pulse=pulse, profile=profile, tilt=tilt, drag=drag, description=description or "",
+                reread=functools.partial(_reread, copy.deepcopy(data), where, name, base_dir))
 
 
-def _read_physical(data: dict[str, Any], where: str) -> tuple[Physical, Profile | None, Drag | None]:
+def _read_physical(data: dict[str, Any], where: str, *,
+                   check_ranges: bool = True) -> tuple[Physical, Profile | None, Drag | None]:
+    def plausible_(t: _Table, key: str, value: float | None, reference: float | None = None) -> float | None:
+        """value, refused in one line when outside models/plausible.py's range (unless check_ranges = false)."""
+        msg = plausible.problem(f"{t.name}.{key}", value, reference) if check_ranges and value is not None else None
+        if msg:
+            raise CaseError(f"{where}: {msg}")
+        return value
+
     p = _Table("pipette", data["pipette"], where)
-    length = p.number("length", required=True, lo=0.0, lo_open=True)
-    do = p.number("outer_diameter", required=True, lo=0.0, lo_open=True)
-    di = p.number("inner_diameter", required=True, lo=0.0)
+    length = plausible_(p, "length", p.number("length", required=True, lo=0.0, lo_open=True))
+    do = plausible_(p, "outer_diameter", p.number("outer_diameter", required=True, lo=0.0, lo_open=True))
+    di = plausible_(p, "inner_diameter", p.number("inner_diameter", required=True, lo=0.0))
     if di >= do:
         raise CaseError(f"{where}: pipette.inner_diameter: {di:g} must be smaller than outer_diameter {do:g}")
     if do >= length:
         raise CaseError(f"{where}: pipette.outer_diameter: {do:g} must be smaller than length {length:g} (a slender beam)")
-    e_mod = p.number("youngs_modulus", required=True, lo=0.0, lo_open=True)
-    rho_g = p.number("density", GLASS.density, lo=0.0, lo_open=True)
-    do_tip = p.number("tip_outer_diameter", None, lo=0.0, lo_open=True)
+    e_mod = plausible_(p, "youngs_modulus", p.number("youngs_modulus", required=True, lo=0.0, lo_open=True))
+    rho_g = plausible_(p, "density", p.number("density", GLASS.density, lo=0.0, lo_open=True))
+    do_tip = plausible_(p, "tip_outer_diameter", p.number("tip_outer_diameter", None, lo=0.0, lo_open=True))
     if do_tip is not None and do_tip >= length:
         raise p._fail("tip_outer_diameter", f"{do_tip:g} must be smaller than length {length:g} (a slender beam)")
-    di_tip = p.number("tip_inner_diameter", None, lo=0.0)
+    di_tip = plausible_(p, "tip_inner_diameter", p.number("tip_inner_diameter", None, lo=0.0))
     if (do_tip is not None or di_tip is not None) and (di_tip if di_tip is not None else di) >= (do_tip or do):
         raise p._fail("tip_inner_diameter", f"{di_tip if di_tip is not None else di:g} must be smaller than "
                                             f"tip_outer_diameter {do_tip or do:g} (accepted: 0 <= Di_tip < Do_tip)")
@@ -296,22 +322,22 @@ def _read_physical(data: dict[str, Any], where: str) -> tuple[Physical, Profile 
     f = _Table("fill", data.get("fill", {}), where)
     material = f.choice("material", FILL_NAMES, "empty")
     if material == "custom":
-        rho_f = f.number("density", required=True, lo=0.0)
+        rho_f = plausible_(f, "density", f.number("density", required=True, lo=0.0))
         src = f.string("source") or "custom (case file)"
     else:
-        rho_f = f.number("density", FILLS[material].density, lo=0.0)
+        rho_f = plausible_(f, "density", f.number("density", FILLS[material].density, lo=0.0))
         src = FILLS[material].source if not f.has("density") else "overridden in case file"
         f.string("source")
     for key in ("column_length", "remainder_density"):
         if material == "empty" and f.has(key):
             raise f._fail(key, "meaningless for material = empty (no fill column)")
     l_f = f.number("column_length", None, lo=0.0, lo_open=True, hi=length)
-    rho_r = f.number("remainder_density", None, lo=0.0)
+    rho_r = plausible_(f, "remainder_density", f.number("remainder_density", None, lo=0.0))
     f.done()
 
     m = _Table("medium", data.get("medium", {}), where)
     law = m.choice("drag", DRAG_LAWS, "linear")
-    c = m.number("damping", 0.0, lo=0.0)
+    c = plausible_(m, "damping", m.number("damping", 0.0, lo=0.0))
     drag_si = None
     if law == "nonlinear":
         if c:
@@ -344,8 +370,8 @@ def _read_physical(data: dict[str, Any], where: str) -> tuple[Physical, Profile 
 
     x = _Table("excitation", data.get("excitation", {}), where)
     kind = x.choice("kind", KINDS, "decaying_sine")
-    a0 = x.number("amplitude", required=True, lo=0.0, lo_open=True)
-    f0 = x.number("frequency", required=True, lo=0.0, lo_open=True)
+    a0 = plausible_(x, "amplitude", x.number("amplitude", required=True, lo=0.0, lo_open=True), length)
+    f0 = plausible_(x, "frequency", x.number("frequency", required=True, lo=0.0, lo_open=True))
     eps = x.number("decay_rate", 0.0, lo=0.0)
     tau0 = x.number("step_rate", None, lo=0.0, lo_open=True)
     if kind == "tanh_step" and tau0 is None:

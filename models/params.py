@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from icsi_pipette.errors import PipetteError
+from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.excitation import BaseMotion
 
 TIPS = ("free", "spring", "pinned")
@@ -285,6 +285,10 @@ class Case:
     profile: Profile | None = None  # tapered tip / partial fill column; None = the paper's uniform beam
     tilt: Tilt | None = None  # out-of-plane / tilted-membrane keys (3D); None = the paper's planar case
     drag: Drag | None = None  # medium.drag = "nonlinear" (eqs. 13-15); None = the paper's linear c
+    description: str = ""  # [case] description
+    # how this case was read: models/casefile.py gives each case it reads the function that re-reads
+    # its file with dotted-key changes (`replace`); None for a case built or changed in code
+    reread: Callable[[Mapping[str, Any]], "Case"] | None = dataclasses.field(default=None, compare=False, repr=False)
 
     @property
     def is_physical(self) -> bool:
@@ -294,8 +298,22 @@ class Case:
         """Output times t* (samples,), from 0 to periods inclusive."""
         return np.linspace(0.0, self.periods, self.samples)
 
-    def replace(self, **changes: Any) -> "Case":
-        return dataclasses.replace(self, **changes)
+    def replace(self, changes: Mapping[str, Any] | None = None, /, **fields: Any) -> "Case":
+        """A changed copy of the case.
+
+        changes: case-file keys with dots, {"medium.damping": 0.01, "fill.material": "fluorinert"}
+        (None deletes a key, a dict value sets a whole table), applied to the file this case was
+        read from and validated exactly like a case file (the same one-line CaseError).
+        fields: this dataclass's own fields, set as given without validation (what solvers use).
+        """
+        if changes is None:
+            return dataclasses.replace(self, reread=None, **fields)
+        if fields:
+            raise TypeError("Case.replace: give dotted case-file changes or dataclass fields, not both")
+        if self.reread is None:
+            raise CaseError(f"{self.name}: built or changed in code, not read from a case file: dotted changes "
+                            "need a case from load_case (models/casefile.py)")
+        return self.reread(changes)
 
 
 # ----------------------------------------------------------------------------- holder and pulse

@@ -39,6 +39,7 @@ section and hinges from its flexibility (docs/variants/profile.md).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -46,7 +47,7 @@ import numpy as np
 from icsi_pipette.errors import CaseError
 from icsi_pipette.io import write_text
 from icsi_pipette.models import units
-from icsi_pipette.models.chain import ChainCalibration, Design, mass_proportional
+from icsi_pipette.models.chain import ChainCalibration, Design, chain_matrices, mass_proportional
 from icsi_pipette.models.params import Case, plane_cases
 
 PLUGIN = "icsi_pipette.drag"  # the compiled drag's registered name (models/drag_plugin.c)
@@ -289,9 +290,140 @@ def add_plugin(spec: mujoco.MjSpec, *, kappa: float, exclude: tuple[str, ...]) -
     inst.config = {"kappa": repr(float(kappa)), "exclude": " ".join(exclude)}
 
 
+# ------------------------------------------------------------------------------ the playable export
+EXPORT_CONTROL_RANGE = 3.0  # a0: the exported drive's ctrlrange is +- this many a0 (units.units(case).amplitude)
+PLUCK_AMPLITUDE = 5.0  # a0: keyframe plucked's largest lateral deflection (the tip's, unless pinned)
+PLUCK_KEY = "plucked"
+
+
 def export_mjcf(case: Case, design: Design | tuple[Design, Design], path) -> str:
-    """Write the self-contained MJCF of `case` (no assets, no plugin: the inertia-box drag, which
-    any MuJoCo loads); returns the XML text."""
-    xml = build(case, design).to_xml()
+    """Write the self-contained, playable MJCF of `case` (no assets, no plugin: the inertia-box drag,
+    which any MuJoCo loads): `build` + `playable`. Returns the XML text."""
+    xml = playable(case, design, build(case, design), filename=Path(path).name).to_xml()
     write_text(path, xml)
     return xml
+
+
+def playable(case: Case, design: Design | tuple[Design, Design], spec: mujoco.MjSpec, *,
+             filename: str = "model.xml") -> mujoco.MjSpec:
+    """Edit `build`'s spec in place into the model `export_mjcf` writes, which plays in MuJoCo's viewer
+    as it is; returns `spec`. Only these elements change (the simulation's `build` is untouched):
+
+    - actuator `drive` (and `drive_z` in 3D) becomes a position servo: gain M_b w_s^2, the same bias
+      `drive_bias` (-M_b w_s^2 q - (2 M_b w_s - c_holder) qdot), so ctrl is the base position in model
+      lengths (critically damped at SERVO_OMEGA); ctrlrange +- EXPORT_CONTROL_RANGE a0;
+    - 3D: `membrane_load` gets ctrlrange [0, 1 a0] (ctrl = 1 a0 is the case's dead load);
+    - keyframe `plucked` (`pluck_pose`): the chain's first mode, holder at 0, at rest, ctrl 0;
+    - the comment: how to play it and the units (`play_comment`).
+    """
+    u = units.units(case)
+    gain = HOLDER_MASS * SERVO_OMEGA**2
+    for name in ("drive", "drive_z"):
+        drv = spec.actuator(name)
+        if drv is None:
+            continue
+        drv.gainprm[0] = gain  # the bias is build's drive_bias: F = M w_s^2 (ctrl - q) - (2 M w_s - c_h) qdot
+        drv.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        drv.ctrlrange = [-EXPORT_CONTROL_RANGE * u.amplitude, EXPORT_CONTROL_RANGE * u.amplitude]
+    load = spec.actuator("membrane_load")
+    if load is not None:
+        load.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        load.ctrlrange = [0.0, u.amplitude]
+    qpos, nu = pluck_pose(case, design, spec)
+    spec.add_key(name=PLUCK_KEY, time=0.0, qpos=qpos.tolist(), qvel=[0.0] * len(qpos), ctrl=[0.0] * nu)
+    spec.comment = play_comment(case, design, filename=filename)
+    return spec
+
+
+def first_mode(case: Case, design: Design | tuple[Design, Design]) -> tuple[float, np.ndarray]:
+    """The linearised chain's first mode, holder fixed (models/chain.py chain_matrices; a pinned tip
+    held at y = 0): (omega, q)
+    with omega its undamped frequency (rad per unit t*; the continuous chain's, which the calibration
+    pre-warps so that Euler at dt rings at the exact beam's) and q (N,) the hinge angles, scaled to a
+    largest lateral deflection of 1 model length (positive). A 3D case: plane 1 (hinge1_i, along e)."""
+    if isinstance(design, Design):
+        cal, groups = design.calibration, case.groups
+    else:
+        cal, groups = design[0].calibration, plane_cases(case)[0].groups
+    mass, stiff, _ = chain_matrices(cal, groups)
+    basis = np.eye(len(cal.length))
+    if groups.tip == "pinned":  # q on the null space of the tip row (y_tip = sum_j q_j sum_{i>=j} h_i = 0)
+        basis = np.linalg.svd(np.cumsum(cal.length[::-1])[::-1][None, :])[2][1:].T
+    val, vec = np.linalg.eig(np.linalg.solve(basis.T @ mass @ basis, basis.T @ stiff @ basis))
+    k = int(np.argmin(val.real))
+    q = basis @ vec[:, k].real
+    y = np.cumsum(cal.length * np.cumsum(q))  # small-angle lateral position of each segment's distal end
+    peak = y[np.argmax(np.abs(y))]
+    return float(math.sqrt(max(val[k].real, 0.0))), q / peak
+
+
+def pluck_pose(case: Case, design: Design | tuple[Design, Design], spec: mujoco.MjSpec) -> tuple[np.ndarray, int]:
+    """(qpos (nq,), nu) of keyframe plucked for `build`'s spec: the hinges in `first_mode`, scaled so
+    the largest lateral deflection is PLUCK_AMPLITUDE a0 (the tip's for a free or spring tip; a pinned
+    tip's first mode leaves the tip at 0 and its anchor slides to the tip's axial position); holder at 0."""
+    model = spec.copy().compile()
+    _, q = first_mode(case, design)
+    q = q * PLUCK_AMPLITUDE * units.units(case).amplitude
+    qpos = model.qpos0.copy()
+    prefix = "hinge" if isinstance(design, Design) else "hinge1"
+    for i, angle in enumerate(q):
+        qpos[model.joint(f"{prefix}_{i}").qposadr[0]] = angle
+    if case.groups.tip == "pinned":
+        # the mode holds the tip at y = 0 to first order; the last hinge puts it there exactly (the pin
+        # would otherwise start with an O(angle^3) violation)
+        cal = design.calibration
+        phi = np.cumsum(q)
+        rest = float(cal.length[:-1] @ np.sin(phi[:-1]))
+        q[-1] = math.asin(-rest / float(cal.length[-1])) - phi[-2]
+        qpos[model.joint(f"{prefix}_{len(q) - 1}").qposadr[0]] = q[-1]
+        data = mujoco.MjData(model)
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        qpos[model.joint("membrane_axial").qposadr[0]] = data.site("tip").xpos[0] - 1.0  # anchor at x = 1
+    return qpos, model.nu
+
+
+def play_comment(case: Case, design: Design | tuple[Design, Design], *, filename: str = "model.xml") -> str:
+    """The exported file's top comment: how to play it, the controls, the keyframe and the units. No
+    double hyphen (XML comments cannot hold one), so the viewer's option is spelled out."""
+    u = units.units(case)
+    des = design if isinstance(design, Design) else design[0]
+    omega, q = first_mode(case, design)
+    cal = des.calibration
+    tip = float(cal.length @ np.cumsum(q))  # the tip's share of the largest deflection
+    exact = cal.matched > 0 and len(cal.target_omega) > 0
+    if exact:
+        omega = float(cal.target_omega[0])  # the exact beam's: what Euler at dt rings at (pre-warped)
+    kappa = case.groups.kappa
+    a0 = u.amplitude
+    if kappa < 2 * omega:
+        wd = math.sqrt(omega**2 - kappa**2 / 4)
+        ring = (f"it rings down at the first mode, {wd:.6g} rad per model second (period {2 * math.pi / wd:.6g} "
+                f"model seconds" + (f", {wd / (2 * math.pi * u.time_s) / 1e3:.5g} kHz" if u.time_s else "")
+                + f"; undamped {omega:.6g}, decay rate kappa/2 = {kappa / 2:.4g})")
+    else:
+        ring = (f"the first mode is overdamped here (omega_1 = {omega:.6g} rad per model second, kappa = {kappa:.4g}): "
+                "it creeps back without ringing")
+    plane = "" if isinstance(design, Design) else " of plane 1 (hinge1_i: bending along the membrane direction e)"
+    lines = [
+        f"icsi-pipette: case {case.name}, a chain of {des.segments} hinged segments; semi-implicit Euler at "
+        f"dt = {des.timestep:.6g} model seconds, the fluid drag as MuJoCo's inertia-box viscosity "
+        "(the calibrated chain is pre-warped for exactly this dt and integrator: keep them).",
+        f"Play: python -c \"import mujoco.viewer; mujoco.viewer.launch_from_path('{filename}')\" "
+        f"(or python -m mujoco.viewer with the option mjcf={filename}, two leading hyphens).",
+        f"Control slider drive: the base (holder) position along y in model lengths, range +-{EXPORT_CONTROL_RANGE:g} a0 "
+        f"= +-{EXPORT_CONTROL_RANGE * a0:.6g}; a critically damped position servo at {SERVO_OMEGA:g} rad per model second "
+        "moves the holder there and the tip follows."
+        + (" drive_z: the same along z. membrane_load: 0 to 1 a0 applies 0 to 1 x the case's dead load along e."
+           if not isinstance(design, Design) else ""),
+        f"Keyframe {PLUCK_KEY} (Simulation panel: Key 0, Load key): the tip deflected in the chain's first mode{plane}, "
+        f"largest lateral deflection {PLUCK_AMPLITUDE:g} a0 = {PLUCK_AMPLITUDE * a0:.6g} model lengths"
+        + {"free": " at the tip", "pinned": " (a pinned tip's first mode keeps the tip at 0)"}.get(
+            case.groups.tip, f" (the tip's: {PLUCK_AMPLITUDE * tip:.3g} a0)")
+        + f", holder at 0, at rest; {ring}.",
+        "Viewer speed: one model second is one forcing period 1/f0, so it plays in slow motion.",
+        f"Units (models/units.py): length L (tip length 1; one model length = {u.length_m * 1e3:g} mm), "
+        f"time 1/f0, mass rhoA L; one a0 = {a0:.6g} model lengths.",
+        units.describe(case),
+    ]
+    return "\n  " + "\n  ".join(lines) + "\n"

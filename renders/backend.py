@@ -92,6 +92,19 @@ def select(name: str = DEFAULT) -> bool:
     return True
 
 
+def prefer(name: str = DEFAULT) -> bool:
+    """Make `name` the back-end of this process if nothing chose one yet (MUJOCO_GL unset, mujoco
+    not imported) and its library is present; True if it is now the back-end. For the Python API:
+    simulations before a render then leave MuJoCo on an off-screen back-end."""
+    if "MUJOCO_GL" in os.environ or imported_backend() is not None:
+        return os.environ.get("MUJOCO_GL", "").lower().strip() == name
+    try:
+        check_library(name)
+    except BackendError:
+        return False
+    return select(name)
+
+
 def subprocess_env(name: str) -> dict[str, str]:
     env = dict(os.environ)
     env["MUJOCO_GL"] = name

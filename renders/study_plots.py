@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 import pathlib
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -223,8 +224,8 @@ def tilt_figure(data: dict[str, Any], path: str | pathlib.Path, *, azimuth: floa
     ax[0, 0].legend(fontsize=7)
     ax[0, 2].legend(fontsize=6)
     f = fills[0]
-    for k, (key, title) in enumerate(((f"{f}_tilted", f"fig6_{f}: alpha {orbit_alpha:g}, beta {azimuth:g}, "
-                                                      f"k_N = {orbit_ratio:g} k_L"),
+    tilted = f"fig6_{f}: alpha {orbit_alpha:g}, beta {azimuth:g}, k_N = {orbit_ratio:g} k_L"
+    for k, (key, title) in enumerate(((f"{f}_tilted", tilted),
                                       (f"{f}_eccentric", f"fig6_{f}: base orbit r 0.2, psi 90 deg (smooth)"))):
         o = data["orbits"][key]
         a = ax[1, k]

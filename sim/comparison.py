@@ -3,32 +3,16 @@ far the other two are from the reference (sim/solvers.py `reference_method`)."""
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Any, Sequence
 
 from icsi_pipette.compare import metrics
 from icsi_pipette.models.params import Case, planar_only
-from icsi_pipette.results import Trace
+from icsi_pipette.results import Comparison
 from icsi_pipette.sim import solvers
 
 METHODS = ("numeric", "mujoco")
 MUJOCO_META = ("segments", "timestep_star", "steps", "tracking_error", "calibration", "kinematics", "drag")
-
-
-@dataclasses.dataclass(frozen=True)
-class Comparison:
-    """report: JSON-ready {case, station, reference, <method>: {e_max, rms, peak and lag distances,
-    wall_s, ...}}; reference: the reference Trace; traces: {method: Trace} of the others."""
-
-    report: dict[str, Any]
-    reference: Trace
-    traces: dict[str, Trace]
-
-    @property
-    def title(self) -> str:
-        mj = self.report.get("mujoco")
-        return self.report["case"] + (f": MuJoCo e_max = {mj['e_max']:.3%}, N = {mj['segments']}" if mj else "")
 
 
 def compare_case(case: Case, *, station: float = 1.0, segments: int | None = None,

@@ -11,10 +11,13 @@ these functions; nothing else dispatches on a method name.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from icsi_pipette.compare import analytic, eigen, nonlinear, numeric, tilt
 from icsi_pipette.errors import PipetteError
+from icsi_pipette.models import units
 from icsi_pipette.models.params import Case
 from icsi_pipette.results import Mode, Trace
 from icsi_pipette.sim import holder, run
@@ -32,7 +35,13 @@ def _check(method: str, accepted: tuple[str, ...]) -> None:
 def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
           progress: bool | None = None) -> Trace:
     """w*(station, t*) of `case` by `method` (TRACE_METHODS): a Trace with t_star, w_star, base_star (S,)
-    on case.time_grid() (3D cases add w_z_star). segments: N of the MuJoCo chain (mujoco, holder)."""
+    on case.time_grid() (3D cases add w_z_star) and, for a physical case, its SI scale (Trace.si).
+    segments: N of the MuJoCo chain (mujoco, holder)."""
+    tr = _trace(case, method, station=station, segments=segments, progress=progress)
+    return dataclasses.replace(tr, si=units.si_scale(case))
+
+
+def _trace(case: Case, method: str, *, station: float, segments: int | None, progress: bool | None) -> Trace:
     _check(method, TRACE_METHODS)
     if method == "analytic":
         return tilt.trace(case, station=station, method="analytic") if case.tilt is not None else \
@@ -48,13 +57,18 @@ def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segment
 
 
 def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: int | None = None) -> list[Mode]:
-    """The first `count` natural modes (clamped base) by `method` (MODE_METHODS), lowest first."""
+    """The first `count` natural modes (clamped base) by `method` (MODE_METHODS), lowest first; for a
+    physical case each with its undamped frequency in Hz (Mode.frequency_hz)."""
     _check(method, MODE_METHODS)
     if method == "analytic":
-        return eigen.modes(case, count=count)
-    if method == "numeric":
-        return numeric.modes(case, count=count)
-    return run.modes(case, count=count, segments=segments)
+        out = eigen.modes(case, count=count)
+    elif method == "numeric":
+        out = numeric.modes(case, count=count)
+    else:
+        out = run.modes(case, count=count, segments=segments)
+    if case.physical is None:
+        return out
+    return [dataclasses.replace(m, frequency_hz=float(units.hertz(case, m.omega))) for m in out]
 
 
 def profiles(case: Case, x: np.ndarray, method: str = "analytic", *, segments: int | None = None) -> np.ndarray:

@@ -12,6 +12,9 @@ FOLDERS = {"icsi_pipette": ("icsi_pipette", 1), "models": ("icsi_pipette.models"
            "compare": ("icsi_pipette.compare", 3), "sim": ("icsi_pipette.sim", 4),
            "renders": ("icsi_pipette.renders", 5), "studies": ("icsi_pipette.studies", 6)}
 CLI = "icsi_pipette.cli"
+# the public façade: the package's lazy names (icsi_pipette/__init__.py) and the API behind them sit on
+# top with the CLI; only the CLI may use them (the package __init__ is the façade, not the core)
+FACADE = ("icsi_pipette", "icsi_pipette.api")
 
 
 def modules() -> dict[str, pathlib.Path]:
@@ -24,6 +27,8 @@ def modules() -> dict[str, pathlib.Path]:
 
 def layer(module: str) -> int:
     if module == CLI:
+        return 8
+    if module in FACADE:
         return 7
     for pkg, lvl in sorted(FOLDERS.values(), key=lambda v: -len(v[0])):  # the longest package that holds it
         if module == pkg or module.startswith(pkg + "."):
@@ -63,6 +68,18 @@ def test_imports_go_downward_only():
 
 def test_nothing_imports_the_cli():
     assert not [m for m, deps in graph().items() if CLI in deps]
+
+
+def test_the_cli_and_the_api_name_the_registries_methods():
+    """cli.py keeps the registries' names (its help must not load the solvers): they must agree."""
+    from icsi_pipette import api, cli, studies
+    from icsi_pipette.sim import solvers
+
+    assert cli.TRACE_METHODS == solvers.TRACE_METHODS and cli.MODE_METHODS == solvers.MODE_METHODS
+    assert cli.STUDY_NAMES == tuple(studies.STUDIES)
+    import icsi_pipette
+
+    assert icsi_pipette.__all__ == api.__all__ and all(getattr(icsi_pipette, n) is getattr(api, n) for n in api.__all__)
 
 
 def test_no_import_cycles():

@@ -1,0 +1,161 @@
+"""The public Python API: `import icsi_pipette as ip` (docs/API.md).
+
+Every function here is one call into the layers below (docs/ARCHITECTURE.md), with SI at the
+boundary: cases are SI case files (or the paper's groups), results carry both the scaled arrays
+(t* = f0 t, w* = w / a0) and, for physical cases, SI ones. The CLI (icsi_pipette/cli.py) is a thin
+layer over these same functions. Heavy modules (MuJoCo, matplotlib) load on first use.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from icsi_pipette.errors import CaseError, PipetteError, SimulationError
+from icsi_pipette.models import casefile
+from icsi_pipette.models.params import FIDELITIES, Case, Groups
+from icsi_pipette.renders import backend
+from icsi_pipette.results import Comparison, Mode, Trace
+
+# off-screen rendering by default (EGL where its library is present), chosen before anything loads MuJoCo
+backend.prefer()
+
+__all__ = ["Case", "CaseError", "Comparison", "Groups", "Mode", "PipetteError", "SimulationError", "Trace",
+           "cases", "compare", "environment", "export_mjcf", "groups", "load_case", "modes", "render", "sweep",
+           "trace", "write_video"]
+
+
+def load_case(name_or_path: str | os.PathLike) -> Case:
+    """A case file (TOML, SI units) or the name of a bundled case (`cases()`), validated.
+
+    Raises CaseError (one line naming the field and the accepted range) for a bad file. Change a
+    loaded case with `case.replace({"medium.damping": 0.01, "fill.material": "fluorinert"})`:
+    dotted case-file keys, validated the same way.
+    """
+    return casefile.load(name_or_path)
+
+
+def cases() -> dict[str, str]:
+    """The bundled cases: {name: description}."""
+    return {name: casefile.load(name).description for name in casefile.bundled_cases()}
+
+
+def groups(case: Case) -> Groups:
+    """The paper's dimensionless groups (lam, zeta, kappa, eta, phi, tip; psi), eq. (10) with f0
+    as a plain frequency; `.as_dict()` for JSON."""
+    return case.groups
+
+
+def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: int | None = None) -> list[Mode]:
+    """The first `count` natural modes of the tip on a clamped base, lowest first.
+
+    method: "analytic" (exact), "numeric" (finite elements) or "mujoco" (the calibrated chain,
+    linearised; N = segments or the case's design). Each Mode has omega [rad per unit t*],
+    damping_ratio and, for a physical case, frequency_hz [Hz].
+    """
+    from icsi_pipette.sim import solvers
+
+    return solvers.modes(case, method, count=count, segments=segments)
+
+
+def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
+          fidelity: str | None = None, progress: bool | None = None) -> Trace:
+    """The lateral deflection w(station, t) of the tip on the case's time grid.
+
+    method: "analytic", "numeric", "mujoco" (prescribed base) or "holder" (MuJoCo on the holder's
+    lateral mode driven by the piezo pulse; the documented defaults when the case has no [holder]).
+    station: x* = x / L in [0, 1] (1: the tip). segments: N of the MuJoCo chain (default: the
+    design's). fidelity: "default" | "high", overriding the case's [mujoco] fidelity.
+    Returns a Trace: t_star, w_star, base_star (S,) and, for a physical case, t_s [s], w_m [m],
+    base_m [m]; meta (modes, N, dt, ...); to_csv(path), to_npz(path), plot(ax=None).
+    """
+    import dataclasses
+
+    from icsi_pipette.sim import solvers
+
+    if fidelity is not None:
+        if fidelity not in FIDELITIES:
+            raise CaseError(f"fidelity {fidelity!r}: accepted: {', '.join(FIDELITIES)}")
+        case = case.replace(mujoco=dataclasses.replace(case.mujoco, fidelity=fidelity))
+    return solvers.trace(case, method, station=station, segments=segments, progress=progress)
+
+
+def compare(case: Case, *, station: float = 1.0, segments: int | None = None) -> Comparison:
+    """The analytic (reference; finite elements where the modal solution does not apply),
+    finite-element and MuJoCo traces of one case and their distances.
+
+    Returns a Comparison: report (JSON-ready: e_max, rms, peak and lag differences, wall times),
+    reference (Trace), traces {method: Trace}, e_max(method), plot(ax=None).
+    """
+    from icsi_pipette.sim import comparison
+
+    return comparison.compare_case(case, station=station, segments=segments)
+
+
+def render(case: Case, *, camera: str = "microscope", width: int = 640, height: int = 360, fps: float = 30.0,
+           magnify: float = 10.0, slowdown: float | None = None, gl: str = "egl",
+           max_frames: int | None = None) -> np.ndarray:
+    """An off-screen animation of the simulated tip: frames (T, height, width, 3) uint8, which
+    `mediapy.show_video(frames, fps=fps)` plays in a notebook and `write_video` saves.
+
+    camera: a camera of models/scene.xml (microscope, tip, oblique); magnify: the lateral display
+    magnification (the physics is untouched); slowdown: video seconds per physical second
+    (default f0: one forcing period per video second); gl: the off-screen back-end, "egl" or
+    "osmesa" (MuJoCo's is chosen once per process: importing icsi_pipette makes it EGL if it
+    can and nothing else chose one).
+    """
+    from icsi_pipette.renders import video
+
+    settings = video.Settings(camera=camera, width=width, height=height, fps=fps, magnify=magnify,
+                              slowdown=slowdown, backend=gl)
+    settings.check()
+    if not backend.select(gl):
+        raise PipetteError(f"render: MuJoCo is already using another GL back-end in this process "
+                           f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}); accepted: set MUJOCO_GL={gl} "
+                           "before the first simulation, or use `pipette render`")
+    return video.film(case, settings, max_frames=max_frames)[0]
+
+
+def write_video(frames: np.ndarray, path: str | os.PathLike, *, fps: float = 30.0) -> pathlib.Path:
+    """Write frames (T, H, W, 3) uint8 as MP4 (H.264) or GIF by the path's suffix, atomically."""
+    from icsi_pipette.renders import video
+
+    video.write_video(path, frames, fps=fps)
+    return pathlib.Path(path)
+
+
+def sweep(spec_or_name: str | os.PathLike, *, out_dir: str | os.PathLike | None = None, workers: int = 1,
+          scheduler: str | None = None, progress: bool = False, plot: bool = True) -> list[dict[str, Any]]:
+    """Run a sweep file (or a bundled sweep: fig7a, fig7b, fig7c, fig8) and return its rows, one
+    dict per point by column name (docs/SWEEPS.md). Resumable: out_dir (default out/<name>) keeps
+    the CSV, the plot and the journal. workers: processes here; scheduler: a Dask address."""
+    from icsi_pipette.renders import sweep_plot
+    from icsi_pipette.sim import sweep as sweeps
+
+    sw = sweeps.load(spec_or_name)
+    result = sweeps.run(sw, out_dir=out_dir or f"out/{sw.name}", workers=workers, scheduler=scheduler,
+                        progress=progress, plot=sweep_plot.plot if plot else None)
+    return result.rows
+
+
+def environment(case: Case, control: str = "prescribed", **options: Any):
+    """A dm_control `rl.control.Environment` (the dm_env interface) of the case: control
+    "prescribed" (the base follows the excitation) or "holder" (the holder's lateral mode is live;
+    the action is an extra lateral force on it). sim/environment.py documents the observations,
+    the action's unit and the reward."""
+    from icsi_pipette.sim import environment as env
+
+    return env.environment(case, control=control, **options)
+
+
+def export_mjcf(case: Case, path: str | os.PathLike, *, segments: int | None = None) -> str:
+    """Write the case's self-contained MJCF (plays in `python -m mujoco.viewer --mjcf PATH`); the XML."""
+    from icsi_pipette.models import pipette
+    from icsi_pipette.sim import chain_design
+
+    des = chain_design.design_3d(case, segments=segments) if case.tilt is not None else \
+        chain_design.design(case, segments=segments)
+    return pipette.export_mjcf(case, des, path)
