@@ -116,7 +116,9 @@ def render(case: Case, *, camera: str = "microscope", width: int = 640, height: 
         raise PipetteError(f"render: MuJoCo is already using another GL back-end in this process "
                            f"(MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}); accepted: set MUJOCO_GL={gl} "
                            "before the first simulation, or use `pipette render`")
-    return video.film(case, settings, max_frames=max_frames)[0]
+    frames = video.film(case, settings, max_frames=max_frames)[0]
+    video.use_bundled_ffmpeg()  # so that mediapy.show_video(frames) encodes with the pinned ffmpeg
+    return frames
 
 
 def write_video(frames: np.ndarray, path: str | os.PathLike, *, fps: float = 30.0) -> pathlib.Path:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import pathlib
 import sys
+import time
 from typing import Sequence
 
 from icsi_pipette.errors import PipetteError
@@ -14,6 +16,11 @@ from icsi_pipette.errors import PipetteError
 TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
 STUDY_NAMES = ("partial-fill", "taper", "nonlinear-drag", "tilt", "holder")
 MODE_METHODS = ("analytic", "numeric", "mujoco")
+FIDELITIES = ("default", "high")  # models/params.py FIDELITIES
+# the suffixes each written file may have (checked before any work: a wrong one is a one-line error)
+SUFFIXES = {"trace": (".csv", ".npz"), "export-mjcf": (".xml",), "render": (".mp4", ".gif"), "compare": (".png",)}
+CASE_HELP = "a case file (TOML, SI units or [scaled] groups) or a bundled case name (`pipette cases` lists them)"
+VIEW_CONTROLS = ("prescribed", "holder")  # sim/environment.py CONTROLS
 # the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep; sim/sweep.py's)
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -21,6 +28,23 @@ BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 def _case(spec: str):
     from icsi_pipette.models import casefile
     return casefile.load(spec)
+
+
+def _check_out(command: str, out: str | None) -> None:
+    """--out's suffix against SUFFIXES[command]: a one-line PipetteError (exit 2) before any work."""
+    if out is None:
+        return
+    allowed = SUFFIXES[command]
+    if pathlib.Path(out).suffix.lower() not in allowed:
+        raise PipetteError(f"{command} --out {out}: accepted suffixes: {', '.join(allowed)}")
+
+
+def _version() -> str:
+    from importlib import metadata
+    try:
+        return metadata.version("icsi-pipette")
+    except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        return "unknown (not installed)"
 
 
 def _station(text: str) -> float:
@@ -87,6 +111,8 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
+    import dataclasses
+
     import numpy as np
 
     from icsi_pipette.errors import SimulationError
@@ -94,8 +120,11 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from icsi_pipette.models import units
     from icsi_pipette.sim import solvers
 
+    _check_out("trace", args.out)
     c = _case(args.case)
-    tr = solvers.trace(c, args.method, station=args.station)
+    if args.fidelity is not None:  # overrides the case's [mujoco] fidelity
+        c = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=args.fidelity))
+    tr = solvers.trace(c, args.method, station=args.station, segments=args.segments)
     meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
     cols = tr.columns(units.si_scale(c))
     bad = [k for k, v in cols.items() if not np.all(np.isfinite(v))]
@@ -130,6 +159,7 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     from icsi_pipette.models import pipette
     from icsi_pipette.sim import chain_design
 
+    _check_out("export-mjcf", args.out)
     c = _case(args.case)
     des = chain_design.design_3d(c, segments=args.segments) if c.tilt is not None else \
         chain_design.design(c, segments=args.segments)
@@ -142,6 +172,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from icsi_pipette.renders import trace_plot
     from icsi_pipette.sim import comparison
 
+    _check_out("compare", args.out)
     c = _case(args.case)
     comp = comparison.compare_case(c, station=args.station, segments=args.segments)
     report = dict(comp.report)
@@ -156,6 +187,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     # renders.video selects the GL back-end before anything imports mujoco
     from icsi_pipette.renders import video
 
+    _check_out("render", args.out)
     cases = args.side_by_side or [args.case]
     if args.side_by_side and args.case:
         raise PipetteError("render: give CASE or --side-by-side A B, not both")
@@ -177,18 +209,29 @@ def cmd_figures(args: argparse.Namespace) -> int:
 def cmd_holder_study(args: argparse.Namespace) -> int:
     from icsi_pipette.studies import holder
 
-    print(json.dumps(holder.write(args.out, summary_path=args.summary), indent=2, default=float))
+    t0 = time.perf_counter()
+    out = holder.write(args.out, summary_path=args.summary)
+    out["wall_s"] = time.perf_counter() - t0  # the whole command, plotting included
+    print(json.dumps(out, indent=2, default=float))
     return 0
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    import pathlib
-
     from icsi_pipette import studies
 
     out = pathlib.Path(args.out or f"out/study_{args.variant}")
+    t0 = time.perf_counter()
     summary = studies.run(args.variant, out, quick=args.quick)
-    print(json.dumps(summary, indent=2, default=float))
+    # studies.run writes the summary into OUT; the command's own wall time covers everything
+    print(json.dumps({"summary": str(out / "summary.json"), **summary, "wall_s": time.perf_counter() - t0},
+                     indent=2, default=float))
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from icsi_pipette.sim import environment
+
+    environment.view(_case(args.case), control=args.control, segments=args.segments)
     return 0
 
 
@@ -268,6 +311,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="output folder (default out/study_<variant>)")
     s.add_argument("--quick", action="store_true", help="coarser grids (what the tests run)")
     s.set_defaults(func=cmd_study)
+
+    s = sub.add_parser("view", help="open dm_control's viewer on the case's environment (needs a display)")
+    s.add_argument("case")
+    s.add_argument("--control", choices=VIEW_CONTROLS, default="prescribed",
+                   help="prescribed: the base follows the excitation (default); holder: the dynamic holder")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
+    s.set_defaults(func=cmd_view)
     return p
 
 

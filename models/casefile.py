@@ -500,6 +500,14 @@ def _read_samples(file: str | None, kind: str, where: str, base_dir: pathlib.Pat
 
 
 
+def holder_defaults(case: Case) -> tuple[Holder, Pulse]:
+    """The [holder] and [pulse] of an empty `[holder]` table for this case (docs/HOLDER.md's defaults:
+    M_h = 1e-5 kg (mass_ratio 1e4 for a group-only case), f_h = f0, eps_h = eps, coupling 0.05, a
+    10 us half-sine pulse at 2 Hz for a shoulder amplitude a0). What the holder path uses for a case
+    without a [holder] table."""
+    return _read_holder_pulse({}, case.groups, case.physical, case.source or case.name)
+
+
 def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, where: str) -> tuple[Holder, Pulse]:
     h = _Table("holder", data.get("holder", {}), where)
     rho_l = p.mass_per_length * p.length if p is not None else None

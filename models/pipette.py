@@ -32,7 +32,10 @@ docs/MUJOCO.md derives it. Being c times the chain's mass matrix, the same force
 compiled passive-force plugin `fluid_drag` (models/drag_plugin.c: c x the momentum M qvel of all
 bodies but the holder, from the factorised M; cheaper per step, bench/RESULTS.md section 8).
 `build` always writes the inertia box, so its MJCF does not depend on the machine;
-`compiled_drag` swaps the plugin in when sim/physics.py loads a model for stepping. A profiled case (Case.profile) gets segments with the integrated mass, COM and inertia of its
+`compiled_drag` swaps the plugin in when sim/physics.py loads a model for stepping.
+`export_mjcf` writes `build` + `playable`: the file plays in MuJoCo's viewer alone (drive = a
+position servo whose ctrl is the base position, keyframe `plucked` = the first mode, a comment
+on how to play it); nothing else reads that edit. A profiled case (Case.profile) gets segments with the integrated mass, COM and inertia of its
 section and hinges from its flexibility (docs/variants/profile.md).
 """
 
@@ -299,7 +302,10 @@ PLUCK_KEY = "plucked"
 def export_mjcf(case: Case, design: Design | tuple[Design, Design], path) -> str:
     """Write the self-contained, playable MJCF of `case` (no assets, no plugin: the inertia-box drag,
     which any MuJoCo loads): `build` + `playable`. Returns the XML text."""
-    xml = playable(case, design, build(case, design), filename=Path(path).name).to_xml()
+    name = Path(path).name
+    if "--" in name or "'" in name or name.endswith("-"):  # not writable inside an XML comment's quotes
+        name = "model.xml"
+    xml = playable(case, design, build(case, design), filename=name).to_xml()
     write_text(path, xml)
     return xml
 

@@ -43,6 +43,7 @@ class Settings:
     magnify: float = 10.0
     slowdown: float | None = None
     backend: str = backend.DEFAULT
+    progress: bool | None = None  # a frame bar: None = on a terminal only (icsi_pipette/progress.py)
 
     def check(self, out: str | os.PathLike | None = None) -> None:
         backend.get(self.backend)
@@ -101,12 +102,16 @@ def camera_names(model) -> list[str]:
 
 
 def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, width: int, height: int,
-                  magnify: float, title: str, f0: float, annotate: bool = True) -> np.ndarray:
+                  magnify: float, title: str, f0: float, annotate: bool = True,
+                  progress: bool | None = None) -> np.ndarray:
     """Frames (T, H, W, 3) uint8 of `scene` (models.scene.Scene) posed from `history` at t_star (T,).
 
-    history values must be sampled at t_star (same length T).
+    history values must be sampled at t_star (same length T). progress: a frame bar (None: on a
+    terminal only; icsi_pipette/progress.py).
     """
     import mujoco
+
+    from icsi_pipette import progress as progress_bar
 
     model = scene.model
     names = camera_names(model)
@@ -139,9 +144,11 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
     except Exception as e:  # the GL context: a missing or broken system library
         model.cam_fovy[cam.id] = fovy0
         raise RenderError(f"cannot create an off-screen GL context ({type(e).__name__}: {e})".splitlines()[0]) from None
+    bar = progress_bar.bar(len(t_star), f"render {title}", progress=progress, unit="frame")
     try:
         mesh = model.mesh("oolemma_mesh") if scene.dent_weight is not None else None
         for i, ts in enumerate(t_star):
+            bar.update()
             scene.pose(data, {k: v[i] for k, v in history.items()}, magnify=magnify)
             if mesh is not None:  # the dent follows the tip: re-upload the oolemma's vertices
                 adr, n = int(mesh.vertadr[0]), int(mesh.vertnum[0])
@@ -155,9 +162,18 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
                     px_per_m_axial=px_axial, px_per_m_lateral=px_lateral))
             out[i] = frame
     finally:
+        bar.close()
         renderer.close()
         model.cam_fovy[cam.id] = fovy0
     return out
+
+
+def use_bundled_ffmpeg() -> None:
+    """Point mediapy at imageio-ffmpeg's bundled ffmpeg (the pinned one it reads and writes with)."""
+    import imageio_ffmpeg
+    import mediapy
+
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> None:
@@ -169,10 +185,9 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> N
     if suffix not in FORMATS:
         raise RenderError(f"{path}: unknown format (accepted: {', '.join(FORMATS)})")
     if suffix == ".mp4":
-        import imageio_ffmpeg
         import mediapy
 
-        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+        use_bundled_ffmpeg()
         atomic_write(path, lambda tmp: mediapy.write_video(tmp, frames, fps=fps))
     else:
         from PIL import Image
@@ -204,7 +219,7 @@ def film(case, settings: Settings, *, pipette=None, history: History | None = No
     sc = scene.build_scene(case, pipette, width=settings.width, height=settings.height)
     frames = render_frames(sc, hist, t_star, camera=settings.camera, width=settings.width,
                            height=settings.height, magnify=settings.magnify, title=title or case.name,
-                           f0=forcing_frequency(case))
+                           f0=forcing_frequency(case), progress=settings.progress)
     t2 = time.perf_counter()
     return frames, {"frames": len(frames), "simulate_s": t1 - t0, "render_s": t2 - t1,
                     "render_fps": len(frames) / max(t2 - t1, 1e-9)}

@@ -132,6 +132,9 @@ def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, 
     kk = ch.stiffness if extra is None else ch.stiffness + extra
     t = ch.standard
     a = t.T @ kk @ t
+    if not np.all(np.isfinite(a)):  # LAPACK would print its own complaint (DGEBAL) to the terminal
+        raise PipetteError("the chain's stiffness is not finite (the calibration diverged); check the case's "
+                           "units (SI) and groups")
     if np.array_equal(kk, kk.T):
         w2, y = np.linalg.eigh(a)
         u = y
@@ -380,6 +383,10 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
     while m > 0:
         omega_beam = beam_om[:m]
         target = prewarp(omega_beam, groups.kappa, timestep)
+        if not np.all(np.isfinite(target) & (target > 0)):  # Euler's pre-warp cancels to 0 at omega dt << 1
+            raise PipetteError(f"lambda = {groups.lam:.3g}: the beam's first natural frequency is "
+                               f"{omega_beam[0] / (2 * math.pi):.3g} f0, too far below the drive for the MuJoCo "
+                               f"chain's time step (dt = {timestep or 0:.3g}/f0); check the case file's units (SI)")
         k, err = _solve_stiffness(groups, h, target, g_static if want_static else None)
         if err <= tolerance and np.all(np.isfinite(k)):
             if robust and groups.tip != "pinned" and m < n:

@@ -1,6 +1,7 @@
 """Where sweep points run: serially, on processes of this machine, or on a Dask cluster.
 
-Each executor maps sim/sweep_points.py `evaluate` over the tasks and yields rows as they finish
+Each executor maps sim/sweep_points.py `evaluate` (or the picklable module-level `function` it is
+given: sim/optimise.py evaluates designs the same way) over the tasks and yields rows as they finish
 (a crashed worker's point becomes a failed row). Workers run one BLAS thread each: the thread
 count changes the last digits of some solvers, and rows must not depend on the executor.
 """
@@ -8,22 +9,27 @@ count changes the last digits of some solvers, and rows must not depend on the e
 from __future__ import annotations
 
 import os
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.sim.sweep_points import evaluate, one_line
 
 
-def serial(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+Function = Callable[[dict[str, Any]], dict[str, Any]]  # task -> row (a module-level function: it is pickled)
+
+
+def serial(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
+           function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
     for t in tasks:
-        yield evaluate(t)
+        yield function(t)
 
 
 def failed_row(task: dict[str, Any], e: BaseException) -> dict[str, Any]:
     return {"index": task["index"], "key": task["key"], **task["values"], "status": f"failed: worker: {one_line(e)}"}
 
 
-def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
+              function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
     import concurrent.futures as cf
     import multiprocessing as mp
 
@@ -34,7 +40,7 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) 
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
     try:
         try:
-            futures = {ex.submit(evaluate, t): t for t in tasks}
+            futures = {ex.submit(function, t): t for t in tasks}
         finally:  # the children are started: restore the parent's environment
             for k, v in saved.items():
                 os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
@@ -51,7 +57,8 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
+                 function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -63,7 +70,7 @@ def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | Non
     futures = []
     try:
         # keys from the point hashes: a point already held by a long-lived cluster is not rerun
-        futures = client.map(evaluate, tasks, key=[f"sweep-point-{t['key']}" for t in tasks], pure=False)
+        futures = client.map(function, tasks, key=[f"{prefix}-{t['key']}" for t in tasks], pure=False)
         by_key = {f.key: t for f, t in zip(futures, tasks)}
         for f in as_completed(futures):
             try:

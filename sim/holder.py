@@ -10,13 +10,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 import mujoco
 import numpy as np
 
 from icsi_pipette.errors import PipetteError, SimulationError
-from icsi_pipette.models import holder, units
+from icsi_pipette.models import casefile, holder, units
 from icsi_pipette.models.chain import chain_matrices
 from icsi_pipette.models.params import (
     HOLDER_COUPLING,
@@ -47,12 +47,17 @@ class HolderRun:
 
 
 def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | None = None,
-             linear: bool | None = None) -> HolderRun:
+             linear: bool | None = None,
+             pulse_train: Callable[[float, int, int], np.ndarray] | None = None) -> HolderRun:
     """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
 
-    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's."""
+    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's.
+    pulse_train(timestep, steps, start) -> (steps,): the unit-peak axial pulse train's step averages
+    in place of models/holder.py axial_steps of the case's pulse (e.g. an input-shaped train,
+    models/shaping.py train_steps); the peak force (impulse for width 0) is still the case's."""
     planar_only(case, "holder")
     t_wall = time.perf_counter()
+    case = with_default_holder(case)
     _require_uniform(case)
     linear, stations = run.kinematics_linear(case, linear), run.check_stations(stations)
     des_p = chain_design.design(case, segments=segments)
@@ -71,7 +76,10 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
 
     def controls(start: int, k: int) -> np.ndarray:
         ctrl = np.zeros((k, ph.model.ptr.nu))
-        ctrl[:, i_drive] = holder.lateral_controls(case, des, steps=k, start=start)
+        if pulse_train is None:
+            ctrl[:, i_drive] = holder.lateral_controls(case, des, steps=k, start=start)
+        else:
+            ctrl[:, i_drive] = des.coupling * des.peak_force * pulse_train(dt, k, start) / des.mass
         return ctrl
 
     kept = rollout.run(ph, controls, steps, label=f"{case.name} (holder)", stride=stride).states[: len(t_out)]
@@ -93,14 +101,26 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
                      holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
 
 
-def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None) -> Trace:
-    """w*(station, t*) with the holder dynamics; base_star = the realised shoulder motion / a0."""
-    r = simulate(case, stations=(station,), segments=segments, linear=linear)
+def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None,
+          pulse_train: Callable[[float, int, int], np.ndarray] | None = None) -> Trace:
+    """w*(station, t*) with the holder dynamics; base_star = the realised shoulder motion / a0.
+    pulse_train: see `simulate`."""
+    r = simulate(case, stations=(station,), segments=segments, linear=linear, pulse_train=pulse_train)
     return Trace(method="mujoco_holder", station=station, t_star=r.t_star, w_star=r.w_star[:, 0],
                  base_star=r.base_star, meta=r.meta)
 
 
 # ------------------------------------------------------------------------------ case variants
+def with_default_holder(case: Case) -> Case:
+    """The case as it is if it has a [holder]/[pulse], else with the tables an empty `[holder]` gives
+    (models/casefile.py holder_defaults: docs/HOLDER.md's documented defaults). So `--method holder`
+    runs on every case; a case file's own [holder] table overrides any of them."""
+    if case.holder is not None and case.pulse is not None:
+        return case
+    h, p = casefile.holder_defaults(case)
+    return case.replace(holder=case.holder or h, pulse=case.pulse or p)
+
+
 def with_holder(case: Case, *, mass_ratio: float | None = None, shape: str | None = None,
                 width_star: float | None = None, frequency_star: float | None = None,
                 decay_star: float | None = None) -> Case:

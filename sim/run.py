@@ -72,7 +72,12 @@ def _clock(case: Case, ph: physics.Physics, linear: bool) -> _Clock:
     t_out = case.time_grid()
     ratio = chain_design.output_interval(case) / dt
     stride = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-6 else 0
-    return _Clock(dt=dt, amp=units.units(case, linear=linear).amplitude, t_out=t_out,
+    amp = units.units(case, linear=linear).amplitude
+    if amp > 1.0:  # MuJoCo would go unstable on the first steps and print its own warnings
+        raise SimulationError(f"{case.name}: base amplitude a0 = {amp:.3g} L: the base moves further than the tip "
+                              "is long, beyond the chain's geometric kinematics; check the case file's units (SI) "
+                              "or use [mujoco] fidelity = \"high\" (linear kinematics)")
+    return _Clock(dt=dt, amp=amp, t_out=t_out,
                   steps=int(math.ceil(t_out[-1] / dt - 1e-9)), stride=stride)
 
 
