@@ -24,12 +24,13 @@ from icsi_pipette.results import Mode
 from icsi_pipette.roots import bracketed_roots
 
 BIORTHOGONALITY_MODES = 60  # the first modes, whose pairs the biorthogonality check integrates
-
-
 MIN_MODES = 60  # default floor on the mode count (raised until the truncation estimate is met)
-
-
 PROJECTIONS = ("adjoint", "paper")
+LOAD_MARGIN = 1e-5  # accepted follower loads end this far (relative) below the exact critical load
+# zeta / lam below this needs no critical-load computation: the lowest critical load of a follower load
+# on a free, spring or pinned tip is Beck's 20.05 (phi -> 0; for phi 1e-3..1e4 tests/test_physics_edges.py
+# checks 20.05..37.2, pinned 20.19), and computing it costs ~0.2 s per (phi, tip) that the paper's cases skip
+SAFE_ALPHA2 = 10.0
 
 
 def _basis_parts(a: np.ndarray, b: np.ndarray, x: np.ndarray, k: int) -> tuple[np.ndarray, ...]:
@@ -132,10 +133,12 @@ def _expected_index(a: float, tip: str) -> int:
     return int(round(a / math.pi + (0.5 if tip != "pinned" else -0.25)))
 
 
-def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -> list[float]:
+def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float, *, refine: bool = False) -> list[float]:
     """All roots of the BC determinant in (lo, hi]: sign changes on a grid of step h, plus local
     minima of |D| that dip through zero (two roots closer than h, e.g. near coalescence), which a
-    64-fold denser local sampling resolves."""
+    64-fold denser local sampling resolves. refine: a local minimum the sampling does not split
+    is located to round-off (bounded Brent on |D|); if D changes sign there, its two roots are
+    bracketed on either side (a pair within ~1e-4 of coalescing, just below a flutter load)."""
     grid = np.arange(lo, hi + h, h)
     d = _det(grid, alpha2, phi, tip)
     a_lo, a_hi = [grid[:-1][d[:-1] * d[1:] < 0]], [grid[1:][d[:-1] * d[1:] < 0]]
@@ -148,6 +151,17 @@ def _scan(alpha2: float, phi: float, tip: str, lo: float, hi: float, h: float) -
         ch = ds[:-1] * ds[1:] < 0
         a_lo.append(sub[:-1][ch])
         a_hi.append(sub[1:][ch])
+        if refine and not ch.any():
+            from scipy.optimize import minimize_scalar
+
+            j = int(np.argmin(np.abs(ds)))
+            s0 = np.sign(ds[j])
+            x0, x1 = sub[max(j - 1, 0)], sub[min(j + 1, len(sub) - 1)]
+            res = minimize_scalar(lambda x: s0 * _det(np.array([x]), alpha2, phi, tip)[0], bounds=(x0, x1),
+                                  method="bounded", options={"xatol": 1e-15 * x1})
+            if res.fun < 0:
+                a_lo.append(np.array([x0, res.x]))
+                a_hi.append(np.array([res.x, x1]))
     roots = bracketed_roots(lambda x: _det(x, alpha2, phi, tip), np.concatenate(a_lo), np.concatenate(a_hi))
     return sorted(list(roots) + exact)
 
@@ -165,16 +179,84 @@ def _stable_roots(alpha2: float, phi: float, tip: str, count: int) -> np.ndarray
     hi = _scan_top(alpha2, phi, tip, count)
     # A missed root (two closer than the grid step, near coalescence) breaks the count against the
     # asymptotic mode index; only then is the 4x finer scan paid for.
-    for h in (math.pi / 16, math.pi / 64):
-        roots = _scan(alpha2, phi, tip, lo, hi, h)
+    for h, refine in ((math.pi / 16, False), (math.pi / 64, False), (math.pi / 64, True)):
+        roots = _scan(alpha2, phi, tip, lo, hi, h, refine=refine)
         if roots and len(roots) == _expected_index(roots[-1], tip) and len(roots) >= count:
             return np.array(roots[:count])
     return None
 
 
+def _static_det(alpha: float, phi: float, tip: str) -> float:
+    """Determinant of the omega = 0 problem lam f'''' + zeta f'' = 0 with the homogeneous
+    conditions f(0) = f'(0) = f''(1) = 0 and the tip row (_static_basis): zero at divergence
+    (a static buckling load), never zero for a free tip (Beck's column has no Euler load)."""
+    zero, one = np.zeros(1), np.ones(1)
+    rows = [_static_basis(alpha, zero, 0)[0], _static_basis(alpha, zero, 1)[0], _static_basis(alpha, one, 2)[0]]
+    if tip == "pinned":
+        rows.append(_static_basis(alpha, one, 0)[0])
+    else:
+        rows.append(_static_basis(alpha, one, 3)[0] - phi * _static_basis(alpha, one, 0)[0])
+    return float(np.linalg.det(np.array(rows)))
+
+
+def _divergence_alpha2(phi: float, tip: str, hi: float) -> float:
+    """The smallest alpha^2 <= hi at which the static determinant vanishes (divergence), to
+    round-off (brentq on a sign change), or inf if there is none below hi."""
+    from scipy.optimize import brentq
+
+    grid = np.linspace(1e-3, math.sqrt(hi), max(64, int(16 * math.sqrt(hi))))
+    d = np.array([_static_det(x, phi, tip) for x in grid])
+    ch = np.flatnonzero(d[:-1] * d[1:] < 0)
+    if not ch.size:
+        return math.inf
+    i = int(ch[0])
+    r = brentq(_static_det, grid[i], grid[i + 1], args=(phi, tip), xtol=1e-300, rtol=4 * np.finfo(float).eps,
+               maxiter=200)
+    return r * r
+
+
+def _flutter_alpha2(phi: float, tip: str, lo: float, hi: float) -> float:
+    """Refine a coalescence (flutter) load bracketed by lo (real modes) and hi (not) to round-off.
+
+    Between the two merging roots a_i < a_{i+1} the determinant D(a) has one sign s; the maximum
+    of s D over a window around them is positive below flutter and negative above, and smooth in
+    alpha^2 (its location needs no accuracy: the value is stationary there). Its zero is the double
+    root, found by brentq at full precision."""
+    from scipy.optimize import brentq, minimize_scalar
+
+    r = _stable_roots(lo, phi, tip, 4)
+    if r is None:
+        return lo
+    gaps = np.diff(r)
+    i = int(np.argmin(gaps / r[1:]))
+    left, right = r[i], r[i + 1]
+    mid = 0.5 * (left + right)
+    s = float(np.sign(_det(np.array([mid]), lo, phi, tip)[0]))
+    w = right - left
+    lo_a = max(left - w, math.sqrt(hi) * (1 + 1e-9) + 1e-12)
+    hi_a = right + w
+
+    def peak(alpha2: float) -> float:
+        res = minimize_scalar(lambda a: -s * _det(np.array([a]), alpha2, phi, tip)[0], bounds=(lo_a, hi_a),
+                              method="bounded", options={"xatol": 1e-13 * hi_a})
+        return -float(res.fun)
+
+    if peak(lo) <= 0.0:
+        return lo
+    top = hi
+    while peak(top) > 0.0:  # the coarse bracket's upper end may be lost for another reason
+        top = lo + 2 * (top - lo)
+        if top > 2 * lo + 1:
+            return lo
+    return brentq(peak, lo, top, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+
 @functools.lru_cache(maxsize=64)
 def _critical_alpha2(phi: float, tip: str) -> float:
-    """Smallest zeta/lam at which real modes are lost (flutter for follower loads, buckling pinned)."""
+    """Smallest zeta/lam at which real modes are lost (flutter for follower loads, divergence
+    pinned or for a stiff spring), to round-off: a coarse bisection on whether the first modes are
+    real brackets it; then divergence is the root of the static determinant, flutter the double
+    root of the frequency determinant (_flutter_alpha2)."""
     lo, hi = 0.0, 1.0
     while _stable_roots(hi, phi, tip, 3) is not None:
         lo, hi = hi, 2 * hi
@@ -183,24 +265,77 @@ def _critical_alpha2(phi: float, tip: str) -> float:
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _stable_roots(mid, phi, tip, 3) is not None else (lo, mid)
-        if hi - lo < 1e-6 * hi:
+        if hi - lo < 1e-4 * hi:
             break
-    return lo
+    div = _divergence_alpha2(phi, tip, 2 * hi)
+    if div <= hi * (1 + 1e-3):
+        return div
+    return _flutter_alpha2(phi, tip, lo, hi)
 
 
 def critical_load(groups: Groups) -> float:
-    """The zeta at which the tip loses stability for these lam, phi, tip (flutter / buckling)."""
-    return groups.lam * _critical_alpha2(float(groups.phi), groups.tip)
+    """The zeta at which the tip loses stability for these lam, phi, tip (flutter / divergence), to
+    round-off."""
+    return groups.lam * _critical_alpha2(float(groups.phi) if groups.tip == "spring" else 0.0, groups.tip)
+
+
+def accepted_load(groups: Groups, fraction: float = 1.0) -> tuple[float, str]:
+    """The largest accepted zeta bound and its text: (1 - LOAD_MARGIN) x the critical load, rounded
+    DOWN to 7 significant digits (`zeta < bound` is what every method accepts, so the printed bound
+    is the acceptance test itself). 1e-5 below the exact load the merging roots are ~3e-3 apart and
+    omega_1 of a divergence ~3e-3 of its unloaded value: the FE spectrum resolves both to 1e-9 (at
+    1e-6 its omega_1^2 of the pinned column is lost in round-off)."""
+    from decimal import ROUND_FLOOR, Decimal
+
+    zc = critical_load(groups) * fraction * (1 - LOAD_MARGIN)  # fraction < 1: a method's narrower range (mujoco)
+    if not math.isfinite(zc):
+        return zc, "inf"
+    d = Decimal(repr(zc))
+    text = str(d.quantize(Decimal(1).scaleb(d.adjusted() - 6), rounding=ROUND_FLOOR).normalize())
+    if "E" in text:
+        text = f"{float(text):.7g}"
+    return float(text), text
+
+
+def load_error(groups: Groups, where: str = "") -> PipetteError:
+    """The one-line refusal of a zeta at or beyond the critical load (every method words it alike)."""
+    zc = critical_load(groups)
+    bound, text = accepted_load(groups)
+    kind = "divergence (buckling)" if groups.tip == "pinned" or is_divergence(groups) else "flutter"
+    name = {"free": "free tip (Beck's column)", "spring": f"spring tip phi = {groups.phi:g}", "pinned": "pinned tip"}
+    rel = "at or beyond" if groups.zeta >= zc else f"within {LOAD_MARGIN:.0e} (relative) of"
+    return PipetteError(f"{where}zeta = {groups.zeta!r} is {rel} the {kind} load zeta_c = {zc:.12g} "
+                        f"(P L^2/EI = {zc / groups.lam:.12g}; lam = {groups.lam:g}, {name[groups.tip]}); "
+                        f"accepted: 0 <= zeta < {text}")
+
+
+def is_divergence(groups: Groups) -> bool:
+    """Whether the critical load is a divergence (the static determinant's root) rather than a flutter."""
+    phi = float(groups.phi) if groups.tip == "spring" else 0.0
+    a2 = _critical_alpha2(phi, groups.tip)
+    return math.isfinite(a2) and _divergence_alpha2(phi, groups.tip, 2 * a2) == a2
+
+
+def far_below_critical(groups: Groups) -> bool:
+    """zeta / lam below SAFE_ALPHA2: half the lowest critical load of any tip, so nothing to compute."""
+    return groups.zeta / groups.lam < SAFE_ALPHA2
+
+
+def check_load(groups: Groups, where: str = "") -> None:
+    """Raise load_error unless 0 <= zeta < accepted_load(groups)[0] (no-op for zeta = 0 and far below)."""
+    if groups.zeta and not far_below_critical(groups) and groups.zeta >= accepted_load(groups)[0]:
+        raise load_error(groups, where)
 
 
 @functools.lru_cache(maxsize=64)
 def _roots(alpha2: float, phi: float, tip: str, count: int, zeta: float, lam: float) -> np.ndarray:
+    groups = Groups(lam=lam, zeta=zeta, kappa=0.0, eta=0.0, phi=phi, tip=tip)
+    check_load(groups)
     roots = _stable_roots(alpha2, phi, tip, count)
-    if roots is None:
-        y = lam * _critical_alpha2(phi, tip)
-        kind = "buckling" if tip == "pinned" else "flutter"
-        raise PipetteError(f"zeta = {zeta:g} exceeds the {kind} load ~{y:.4g} for this case "
-                           f"(lam = {lam:g}, phi = {phi:g}, tip = {tip}; accepted: zeta < {y:.4g})")
+    if roots is None:  # the margin of accepted_load keeps this from happening; never silently
+        raise PipetteError(f"zeta = {zeta!r}: the first {count} real modes could not be resolved this close to "
+                           f"the critical load zeta_c = {critical_load(groups):.12g} (lam = {lam:g}, phi = {phi:g}, "
+                           f"tip = {tip}); accepted: 0 <= zeta < {accepted_load(groups)[1]}")
     return roots
 
 

@@ -37,3 +37,63 @@ def compare(reference: Trace, other: Trace) -> dict[str, float]:
         "peak_diff": float((np.max(np.abs(b)) - scale) / scale),
         "lag_star": float(lag),
     }
+
+
+# ------------------------------------------------------------------------------ linear validity
+# Euler-Bernoulli's small-deflection range (docs/PHYSICS.md, "Linear validity"): the bending deflection
+# relative to the moving clamp, max |w - b| / L, and the slope max |w'| of the LINEAR prediction at the
+# case's true amplitude a0 / L. Limits: the large-deflection cantilever (elastica, EI theta'' = -P cos
+# theta; Bisshopp & Drucker, Q. Appl. Math. 3, 272 (1945)) departs from the linear tip deflection
+# P L^3 / 3 EI by 1.0 % at a tip deflection of 0.1 L (tip slope 0.15 rad), 2.3 % at 0.15 L, 4 % at 0.2 L
+# (growing as amplitude^2; tests/test_physics_edges.py integrates it). Dynamic runs accumulate the
+# difference as phase: ~2.5 x slope^2 measured over 6 periods (fig4_mercury 0.74 % at 0.055 rad,
+# fig3_mercury 2.9 % at 0.105 rad; docs/MUJOCO.md 6.3), which GEOMETRIC_NOTE reports without a warning.
+DEFLECTION_LIMIT = 0.1  # max |w - b| / L
+SLOPE_LIMIT = 0.15  # max |w'| [rad]
+GEOMETRIC_GAIN = 2.5  # measured dynamic geometric-vs-linear difference / slope_eff^2 (see above)
+GEOMETRIC_NOTE = 0.01  # above this estimate compare splits the MuJoCo difference into geometric + solver
+VALIDITY_STATIONS = 41  # stations of the linear prediction (slope by central differences, h = L / 40)
+
+
+def linear_validity(case) -> dict | None:
+    """The linear prediction's bending deflection and slope at the true amplitude, against
+    DEFLECTION_LIMIT and SLOPE_LIMIT: {"deflection", "slope", "load_factor", "slope_effective",
+    "geometric_estimate", "outside", "message"} (message: one line, "" inside the range); None for
+    cases it does not judge (3D, holder-driven). A follower load near its critical load zeta_c makes
+    the response sensitive to the small stiffness changes large rotations bring (a divergence softens
+    the column, omega_1 -> 0; at flutter two modes merge): the slope is judged as slope_effective =
+    slope / (1 - zeta / zeta_c)^(1/4), an empirical factor (MuJoCo geometric vs linear kinematics,
+    N = 16: pinned, lam = 1: 0.4 / 72 / 73 % at 0.5 / 0.9 / 0.99 of 20.19, estimates 2.5 slope_eff^2 =
+    1.4 / 37 / 87 %; Beck's column, lam = 1: 0.76 / 4.9 / 49 % at 0.5 / 0.9 / 0.99 of 20.05, lam = 6:
+    14 % at 0.99)."""
+
+    from icsi_pipette.compare import analytic, eigen, numeric
+    from icsi_pipette.models import units
+
+    if case.tilt is not None or case.holder is not None:
+        return None
+    x = np.linspace(0.0, 1.0, VALIDITY_STATIONS)
+    if case.drag is not None:  # judged without the nonlinear drag (which only damps): a conservative bound
+        case = case.replace(drag=None)
+    w = analytic.profiles(case, x) if analytic.solves(case) else numeric.profiles(case, x)
+    scale = units.units(case).amplitude  # a0 / L: the true amplitude (geometric kinematics)
+    deflection = float(np.max(np.abs(w - w[:, :1]))) * scale
+    slope = float(np.max(np.abs(np.gradient(w, x, axis=1)))) * scale
+    g = case.groups
+    load, divergence = 0.0, False
+    if g.zeta and case.profile is None:
+        load = g.zeta / eigen.critical_load(g)
+        divergence = eigen.is_divergence(g)
+    s_eff = slope / max(1.0 - load, 1e-12) ** 0.25
+    outside = deflection > DEFLECTION_LIMIT or s_eff > SLOPE_LIMIT
+    msg = ""
+    if outside:
+        why = (f" (the follower load at {load:.3g} of the {'divergence' if divergence else 'flutter'} load "
+               f"amplifies geometric effects by (1 - {load:.3g})^-1/4 in slope: effective "
+               f"{s_eff:.3g} rad)" if s_eff > SLOPE_LIMIT >= slope else "")
+        msg = (f"warning: {case.name} leaves Euler-Bernoulli's small-deflection range: the linear prediction reaches "
+               f"|w - b|/L = {deflection:.3g} and slope {slope:.3g} rad{why} (limits {DEFLECTION_LIMIT:g} and "
+               f"{SLOPE_LIMIT:g} rad, docs/PHYSICS.md); a geometric solution (MuJoCo's default chain) then differs "
+               f"from the linear PDE by physics, not solver error")
+    return {"deflection": deflection, "slope": slope, "load_factor": load, "slope_effective": s_eff,
+            "geometric_estimate": GEOMETRIC_GAIN * s_eff**2, "outside": outside, "message": msg}

@@ -43,6 +43,7 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
+from icsi_pipette.compare import eigen
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
 from icsi_pipette.models.params import Case, Groups, Profile, planar_only
 from icsi_pipette.results import Mode, Trace
@@ -198,8 +199,8 @@ def assemble(groups: Groups, elements: int, degree: int = 3, profile: Profile | 
     tw, tr = 2 * elements, 2 * elements + 1  # tip displacement and rotation DOFs
     if tip == "spring":
         k[tw, tw] += lam * phi
-    if tip in ("spring", "pinned"):
-        k[tw, tr] += zeta  # follower load: + zeta w'(1) v(1) (drops out when v(1) = 0, pinned)
+    # follower load: + zeta w'(1) v(1) (drops out when v(1) = 0, pinned; a free tip: Beck's column)
+    k[tw, tr] += zeta
     fixed = {0, 1} | ({tw} if tip == "pinned" else set())
     free = np.array([i for i in range(nd) if i not in fixed])
     drag = {} if c is None else {"drag": c[np.ix_(free, free)], "d0": c[free, 0].copy()}
@@ -240,6 +241,14 @@ def _check_spectrum(w2: np.ndarray, groups: Groups, count: int) -> None:
                            f"accepted: smaller zeta for lambda = {groups.lam:g}, tip = {groups.tip}")
 
 
+def _check_load(case: Case) -> None:
+    """A uniform tip's zeta against the exact critical load (compare/analytic.py check_load): the
+    same one-line refusal and accepted range as the other methods (a profiled section keeps the
+    FE spectrum's own check)."""
+    if case.profile is None and case.groups.zeta:
+        eigen.check_load(case.groups)
+
+
 def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: int | None = None) -> list[Mode]:
     """The lowest `count` modes of the FE system: omega (rad per unit t*), ratio kappa / (2 omega).
 
@@ -248,6 +257,7 @@ def modes(case: Case, *, count: int = 10, elements: int | None = None, degree: i
     planar_only(case, "numeric modes (3D: each principal plane, compare/tilt.py planes)")
     if count < 1:
         raise CaseError(f"count {count}: must be >= 1")
+    _check_load(case)
     ne, p = _resolution(elements, degree)
     d = assemble(case.groups, ne, p, case.profile)
     while len(d.free) < 3 * count:  # keep the count-th mode well inside the resolved spectrum
@@ -507,6 +517,7 @@ def solve(case: Case, x: np.ndarray, *, elements: int | None = None, degree: int
     t_wall = time.perf_counter()
     if case.drag is not None:
         raise PipetteError(f"{case.name}: numeric.solve is the linear path; nonlinear drag: compare/nonlinear.py")
+    _check_load(case)
     ne, p = _resolution(elements, degree)
     d = assemble(case.groups, ne, p, case.profile)
     g, base, t = case.groups, case.base, case.time_grid()

@@ -62,13 +62,15 @@ def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: in
 
 
 def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
-          fidelity: str | None = None, progress: bool | None = None) -> Trace:
+          fidelity: str | None = None, progress: bool | None = None, judge: bool = True) -> Trace:
     """The lateral deflection w(station, t) of the tip on the case's time grid.
 
     method: "analytic", "numeric", "mujoco" (prescribed base) or "holder" (MuJoCo on the holder's
     lateral mode driven by the piezo pulse; the documented defaults when the case has no [holder]).
     station: x* = x / L in [0, 1] (1: the tip). segments: N of the MuJoCo chain (default: the
     design's). fidelity: "default" | "high", overriding the case's [mujoco] fidelity.
+    judge: record in meta["linear_validity"] whether the case stays in Euler-Bernoulli's
+    small-deflection range (docs/PHYSICS.md; outside it, its "message" says so in one line).
     Returns a Trace: t_star, w_star, base_star (S,) and, for a physical case, t_s [s], w_m [m],
     base_m [m]; meta (modes, N, dt, ...); to_csv(path), to_npz(path), plot(ax=None).
     """
@@ -80,7 +82,7 @@ def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segment
         if fidelity not in FIDELITIES:
             raise CaseError(f"fidelity {fidelity!r}: accepted: {', '.join(FIDELITIES)}")
         case = case.replace(mujoco=dataclasses.replace(case.mujoco, fidelity=fidelity))
-    return solvers.trace(case, method, station=station, segments=segments, progress=progress)
+    return solvers.trace(case, method, station=station, segments=segments, progress=progress, judge=judge)
 
 
 def compare(case: Case, *, station: float = 1.0, segments: int | None = None) -> Comparison:

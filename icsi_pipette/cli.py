@@ -14,7 +14,7 @@ from icsi_pipette.errors import PipetteError
 
 # the registries' keys (sim/solvers.py, studies/__init__.py); the modules load only when a command runs
 TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
-STUDY_NAMES = ("partial-fill", "taper", "nonlinear-drag", "tilt", "holder")
+STUDY_NAMES = ("partial-fill", "taper", "nonlinear-drag", "tilt", "holder", "shaping")
 MODE_METHODS = ("analytic", "numeric", "mujoco")
 FIDELITIES = ("default", "high")  # models/params.py FIDELITIES
 # the suffixes each written file may have (checked before any work: a wrong one is a one-line error)
@@ -111,22 +111,18 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
-    import dataclasses
-
     import numpy as np
 
+    from icsi_pipette import api
     from icsi_pipette.errors import SimulationError
     from icsi_pipette.io import write_columns
-    from icsi_pipette.models import units
-    from icsi_pipette.sim import solvers
 
     _check_out("trace", args.out)
     c = _case(args.case)
-    if args.fidelity is not None:  # overrides the case's [mujoco] fidelity
-        c = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=args.fidelity))
-    tr = solvers.trace(c, args.method, station=args.station, segments=args.segments)
-    meta = {"case": c.name, "method": tr.method, "station": tr.station, **tr.meta}
-    cols = tr.columns(units.si_scale(c))
+    tr = api.trace(c, args.method, station=args.station, segments=args.segments, fidelity=args.fidelity)
+    _say(tr.meta["linear_validity"])
+    meta = {"case": c.name, **tr.header()}
+    cols = tr.columns()
     bad = [k for k, v in cols.items() if not np.all(np.isfinite(v))]
     if bad:  # a NaN written to the CSV would look like a result
         raise SimulationError(f"{c.name}: --method {args.method} gave non-finite {bad[0]} values "
@@ -134,6 +130,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
     write_columns(args.out, cols, meta)
     print(json.dumps(meta, indent=2, default=float))
     return 0
+
+
+def _say(validity: dict) -> None:
+    """The linear-validity warning's one line on stderr, when the case leaves the range (docs/PHYSICS.md)."""
+    if validity.get("outside"):
+        print(f"pipette: {validity['message']}", file=sys.stderr)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -169,12 +171,13 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from icsi_pipette import api
     from icsi_pipette.renders import trace_plot
-    from icsi_pipette.sim import comparison
 
     _check_out("compare", args.out)
     c = _case(args.case)
-    comp = comparison.compare_case(c, station=args.station, segments=args.segments)
+    comp = api.compare(c, station=args.station, segments=args.segments)
+    _say(comp.report["linear_validity"])
     report = dict(comp.report)
     if args.out is not None:
         trace_plot.overlay(comp.reference, list(comp.traces.values()), args.out, title=comp.title)
@@ -195,14 +198,20 @@ def cmd_render(args: argparse.Namespace) -> int:
         raise PipetteError("render: give a CASE (or --side-by-side A B)")
     settings = video.Settings(camera=args.camera, width=args.width, height=args.height, fps=args.fps,
                               magnify=args.magnify, slowdown=args.slowdown, backend=args.backend)
-    print(json.dumps(video.render(cases, args.out, settings), indent=2, default=float))
+    t0 = time.perf_counter()
+    facts = video.render(cases, args.out, settings)
+    facts["wall_s"] = time.perf_counter() - t0  # the whole command: simulation, frames and encoding
+    print(json.dumps(facts, indent=2, default=float))
     return 0
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
     from icsi_pipette.studies import paper_figures
 
-    print(json.dumps(paper_figures.write_all(args.out, mujoco=not args.no_mujoco, only=args.only), indent=2, default=str))
+    t0 = time.perf_counter()
+    out = paper_figures.write_all(args.out, mujoco=not args.no_mujoco, only=args.only)
+    out["total_wall_s"] = round(time.perf_counter() - t0, 2)  # the whole command (wall_s: per figure)
+    print(json.dumps(out, indent=2, default=str))
     return 0
 
 
@@ -210,7 +219,7 @@ def cmd_holder_study(args: argparse.Namespace) -> int:
     from icsi_pipette.studies import holder
 
     t0 = time.perf_counter()
-    out = holder.write(args.out, summary_path=args.summary)
+    out = holder.write(args.out, summary_path=args.summary, progress=None)  # None: a bar on a terminal only
     out["wall_s"] = time.perf_counter() - t0  # the whole command, plotting included
     print(json.dumps(out, indent=2, default=float))
     return 0
@@ -221,7 +230,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
     out = pathlib.Path(args.out or f"out/study_{args.variant}")
     t0 = time.perf_counter()
-    summary = studies.run(args.variant, out, quick=args.quick)
+    summary = studies.run(args.variant, out, quick=args.quick, progress=None)  # None: a bar on a terminal only
     # studies.run writes the summary into OUT; the command's own wall time covers everything
     print(json.dumps({"summary": str(out / "summary.json"), **summary, "wall_s": time.perf_counter() - t0},
                      indent=2, default=float))
@@ -235,28 +244,52 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_design(args: argparse.Namespace) -> int:
+    from icsi_pipette.studies import design
+
+    summary = design.run_problem(args.problem, out_dir=args.out, quick=args.quick, workers=args.workers,
+                                 scheduler=args.scheduler, progress=True, video=not args.no_video)
+    print(json.dumps(summary, indent=2, default=float))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip. "
+                                "Results are scaled: t* = f0 t, w* = w / a0, x* = x / L (SI columns beside them).")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}",
+                   help="print the installed icsi-pipette version and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("cases", help="list the bundled cases")
     s.set_defaults(func=cmd_cases)
 
     s = sub.add_parser("groups", help="print the dimensionless groups of a case as JSON")
-    s.add_argument("case", help="case file or bundled case name")
+    s.add_argument("case", help=CASE_HELP)
     s.set_defaults(func=cmd_groups)
 
-    s = sub.add_parser("modes", help="print the first natural frequencies as JSON")
-    s.add_argument("case")
-    s.add_argument("--method", choices=MODE_METHODS, default="analytic")
-    s.add_argument("--count", type=_positive_int, default=10)
+    s = sub.add_parser("modes", help="print the first natural frequencies as JSON (rad per t*, and Hz for a "
+                       "physical case)")
+    s.add_argument("case", help=CASE_HELP)
+    s.add_argument("--method", choices=MODE_METHODS, default="analytic",
+                   help="analytic (exact spectrum), numeric (finite elements) or mujoco (the linearised chain); "
+                        "default %(default)s")
+    s.add_argument("--count", type=_positive_int, default=10, help="how many modes, lowest first (default %(default)s)")
     s.set_defaults(func=cmd_modes)
 
-    s = sub.add_parser("trace", help="write the lateral deflection at a station to CSV")
-    s.add_argument("case")
-    s.add_argument("--method", choices=TRACE_METHODS, default="analytic")
-    s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
-    s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns)")
+    s = sub.add_parser("trace", help="write the lateral deflection at a station to CSV or NPZ")
+    s.add_argument("case", help=CASE_HELP)
+    s.add_argument("--method", choices=TRACE_METHODS, default="analytic",
+                   help="analytic (modal solution), numeric (finite elements), mujoco (the chain on the prescribed "
+                        "base) or holder (the chain on the dynamic holder; a case without [holder] gets the "
+                        "documented defaults); default %(default)s")
+    s.add_argument("--station", type=_station, default=1.0,
+                   help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--fidelity", choices=FIDELITIES,
+                   help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments, geometric "
+                        "kinematics) or high (32, linear kinematics); default: the case's")
+    s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns: t_star, w_star, base_star and, for a "
+                        "physical case, t_s [s], w_m and base_m [m])")
     s.set_defaults(func=cmd_trace)
 
     s = sub.add_parser("sweep", help="run a parameter sweep: one CSV row per point, and a plot")
@@ -264,59 +297,76 @@ def build_parser() -> argparse.ArgumentParser:
                    "several share one executor, longest points first")
     s.add_argument("--out", help="output folder (default out/<sweep name>); holds the CSVs, PNGs and resume journals")
     par = s.add_mutually_exclusive_group()
-    par.add_argument("--workers", type=_positive_int, default=1, help="processes on this machine (default 1: serial)")
+    par.add_argument("--workers", type=_positive_int, default=1,
+                     help="processes on this machine (default %(default)s: serial)")
     par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
     s.add_argument("--retry-failed", action="store_true", help="recompute points whose journal row failed")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--quiet", action="store_true", help="no progress bar (default: a bar on a terminal only)")
     s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("export-mjcf", help="write the case's MuJoCo model as a self-contained MJCF file")
-    s.add_argument("case")
-    s.add_argument("--out", required=True, help="XML file to write (opens in MuJoCo's viewer)")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
+    s.add_argument("case", help=CASE_HELP)
+    s.add_argument("--out", required=True, help="FILE.xml to write (opens in MuJoCo's viewer; units L, 1/f0, rhoA L)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
     s.set_defaults(func=cmd_export_mjcf)
 
     s = sub.add_parser("compare", help="analytic vs MuJoCo on one case: JSON metrics and an overlay plot")
-    s.add_argument("case")
-    s.add_argument("--station", type=_station, default=1.0, help="x* = x / L in [0, 1] (default 1, the tip)")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
-    s.add_argument("--out", help="overlay PNG to write")
+    s.add_argument("case", help=CASE_HELP)
+    s.add_argument("--station", type=_station, default=1.0,
+                   help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--out", help="overlay FILE.png to write (default: none, metrics only)")
     s.set_defaults(func=cmd_compare)
     s = sub.add_parser("render", help="off-screen animation (MP4 or GIF) of the simulated pipette")
-    s.add_argument("case", nargs="?", help="case file or bundled case name")
-    s.add_argument("--side-by-side", nargs=2, metavar=("A", "B"), help="two cases side by side (e.g. fig5_empty fig5_mercury)")
+    s.add_argument("case", nargs="?", help=CASE_HELP + " (or give --side-by-side A B)")
+    s.add_argument("--side-by-side", nargs=2, metavar=("A", "B"),
+                   help="two cases stacked on one time axis (e.g. fig5_empty fig5_mercury)")
     s.add_argument("--out", required=True, help="FILE.mp4 or FILE.gif")
-    s.add_argument("--backend", default="egl", help="egl (default) or osmesa: chosen before mujoco is imported")
-    s.add_argument("--camera", default="microscope", help="a camera of models/scene.xml: microscope, tip, oblique")
-    s.add_argument("--width", type=_positive_int, default=960)
-    s.add_argument("--height", type=_positive_int, default=540)
-    s.add_argument("--fps", type=_positive_float, default=30.0)
-    s.add_argument("--magnify", type=_positive_float, default=10.0, help="lateral display magnification (physics untouched)")
-    s.add_argument("--slowdown", type=_positive_float, help="video seconds per physical second (default f0: one period per second)")
+    s.add_argument("--backend", default="egl",
+                   help="off-screen GL: egl or osmesa, chosen before mujoco is imported (default %(default)s)")
+    s.add_argument("--camera", default="microscope",
+                   help="a camera of models/scene.xml: microscope, tip, oblique (default %(default)s)")
+    s.add_argument("--width", type=_positive_int, default=960, help="frame width [pixels] (default %(default)s)")
+    s.add_argument("--height", type=_positive_int, default=540, help="frame height [pixels] (default %(default)s)")
+    s.add_argument("--fps", type=_positive_float, default=30.0, help="video frames per second (default %(default)s)")
+    s.add_argument("--magnify", type=_positive_float, default=10.0,
+                   help="lateral display magnification, physics untouched (default %(default)s x)")
+    s.add_argument("--slowdown", type=_positive_float,
+                   help="video seconds per physical second (default: f0, one forcing period per video second)")
     s.set_defaults(func=cmd_render)
 
     s = sub.add_parser("figures", help="write PNGs reproducing the paper's Figs. 3-8 and the reproduction numbers")
-    s.add_argument("--out", default="figures", help="output folder (default ./figures)")
+    s.add_argument("--out", default="figures", help="output folder (default %(default)s)")
     s.add_argument("--no-mujoco", action="store_true", help="analytic curves only (no MuJoCo overlays; faster)")
-    s.add_argument("--only", nargs="+", metavar="FIG", help="a subset, e.g. fig4 fig6")
+    s.add_argument("--only", nargs="+", metavar="FIG", help="a subset, e.g. fig4 fig6 (default: all, fig3 to fig8)")
     s.set_defaults(func=cmd_figures)
 
     s = sub.add_parser("holder-study", help="holder dynamics vs the prescribed base: figures and a JSON summary")
-    s.add_argument("--out", default="out/holder", help="folder for holder_*.png (default out/holder)")
+    s.add_argument("--out", default="out/holder", help="folder for holder_*.png (default %(default)s)")
     s.add_argument("--summary", help="JSON summary path (default OUT/holder_summary.json)")
     s.set_defaults(func=cmd_holder_study)
 
     s = sub.add_parser("study", help="a variant beyond the paper against its baseline: figure and JSON summary")
-    s.add_argument("variant", choices=STUDY_NAMES)
-    s.add_argument("--out", help="output folder (default out/study_<variant>)")
+    s.add_argument("variant", choices=STUDY_NAMES, help="the study: " + ", ".join(STUDY_NAMES))
+    s.add_argument("--out", help="output folder for the figures and summary.json (default out/study_<variant>)")
     s.add_argument("--quick", action="store_true", help="coarser grids (what the tests run)")
     s.set_defaults(func=cmd_study)
 
+    s = sub.add_parser("design", help="optimise a pipette and piezo drive for a chosen tip behaviour (docs/DESIGN.md)")
+    s.add_argument("problem", help="design-problem file (TOML) or bundled problem name (mercury_free)")
+    s.add_argument("--out", help="output folder (default out/design_<name>): CSV, JSON, plots, video, resume journal")
+    par = s.add_mutually_exclusive_group()
+    par.add_argument("--workers", type=_positive_int, default=1, help="processes on this machine (default 1: serial)")
+    par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
+    s.add_argument("--quick", action="store_true", help="the problem's [quick] settings: a few minutes on 2 cores")
+    s.add_argument("--no-video", action="store_true", help="skip the side-by-side video")
+    s.set_defaults(func=cmd_design)
+
     s = sub.add_parser("view", help="open dm_control's viewer on the case's environment (needs a display)")
-    s.add_argument("case")
+    s.add_argument("case", help=CASE_HELP)
     s.add_argument("--control", choices=VIEW_CONTROLS, default="prescribed",
                    help="prescribed: the base follows the excitation (default); holder: the dynamic holder")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments (default: the case's or the fidelity's)")
+    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
     s.set_defaults(func=cmd_view)
     return p
 

@@ -365,8 +365,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
         t_ax = indentation_force(ind)
     mb.used.update(TILT_MEMBRANE_KEYS)
     mb.done()
-    if contact == "free" and t_ax:
-        raise CaseError(f"{where}: membrane.axial_force: needs contact = spring or pinned (a free tip carries no load)")
+    # contact = free with an axial force is Beck's column: the follower load on a free tip
 
     x = _Table("excitation", data.get("excitation", {}), where)
     kind = x.choice("kind", KINDS, "decaying_sine")
@@ -443,8 +442,8 @@ def _read_scaled(data: dict[str, Any], where: str, base_dir: pathlib.Path | None
     )
     if tip == "spring" and g.phi == 0.0:
         raise CaseError(f"{where}: scaled.phi: must be > 0 for tip = spring (or use tip = free)")
-    if tip == "free" and (g.phi or g.zeta):
-        raise CaseError(f"{where}: scaled.{'phi' if g.phi else 'zeta'}: needs tip = spring or pinned (a free tip carries no load)")
+    if tip == "free" and g.phi:  # zeta on a free tip is Beck's column (a follower load)
+        raise CaseError(f"{where}: scaled.phi: needs tip = spring (a free tip has no spring; leave it out)")
     if tip == "pinned" and g.phi:
         raise CaseError(f"{where}: scaled.phi: not used with tip = pinned (leave it out)")
     step_rate = s.number("step_rate", None, lo=0.0, lo_open=True)

@@ -77,12 +77,18 @@ def beam_static_gain(g: Groups) -> float:
     return float(r1[0] @ np.linalg.solve(a, np.array([1.0, 0.0, 0.0, 0.0])))
 
 
+class UnresolvedRoots(PipetteError):
+    """The scan found fewer real roots than asked: two merging ones (just below a flutter load) or
+    a load at or past the critical one. sim/calibration.py `exact_modes` then asks the analytic
+    eigen-solver (compare/eigen.py), which resolves the first and refuses the second."""
+
+
 @functools.lru_cache(maxsize=128)
 def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
     """The beam's first `count` clamped-base frequencies omega_n (undamped part; damping kappa only
     shifts s) and tip participations P_n (for pinned: zeros). Returns two (count,) arrays.
 
-    Raises PipetteError when zeta is beyond the flutter/buckling load (fewer real roots)."""
+    Raises UnresolvedRoots when the scan finds fewer real roots (near or past flutter/buckling)."""
     def det(om: np.ndarray) -> np.ndarray:
         return np.linalg.det(bc_matrix(-om * om, g)[0])
 
@@ -94,11 +100,20 @@ def beam_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
     # past flutter modes 1 and 2 leave the real axis and the count below (count + 0.35) pi falls short
     idx = idx[k[idx] < (count + 0.35) * math.pi]
     if len(idx) < count:
-        raise PipetteError(f"zeta = {g.zeta:g}: the beam has fewer than {count} real modes (beyond the "
-                           f"flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
-    om = bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1])
-    p = np.zeros(count)
-    if g.tip != "pinned":  # residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu)
+        raise UnresolvedRoots(f"zeta = {g.zeta:g}: the scan finds fewer than {count} real modes (near or beyond "
+                              f"the flutter/buckling load for lambda = {g.lam:g}); accepted: a smaller zeta")
+    return _frozen(bracketed_roots(det, oms[idx[:count]], oms[idx[:count] + 1]), g)
+
+
+def modes_at(g: Groups, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """beam_modes for frequencies found elsewhere (the analytic eigen-solver): (omega, P_n)."""
+    return _frozen(np.array(omega, dtype=float), g)
+
+
+def _frozen(om: np.ndarray, g: Groups) -> tuple[np.ndarray, np.ndarray]:
+    """(omega, P_n) read-only: P_n the residue of H in mu at -omega^2 = 1 / (d(1/H)/dmu) (pinned: 0)."""
+    p = np.zeros(len(om))
+    if g.tip != "pinned":
         mu0, dm = -om * om, 1e-5 * om * om
         d_inv = (1 / transfer(mu0 + dm, g) - 1 / transfer(mu0 - dm, g)) / (2 * dm)
         p = 1.0 / d_inv / (om * om)

@@ -98,6 +98,8 @@ def prefer(name: str = DEFAULT) -> bool:
     simulations before a render then leave MuJoCo on an off-screen back-end."""
     if "MUJOCO_GL" in os.environ or imported_backend() is not None:
         return os.environ.get("MUJOCO_GL", "").lower().strip() == name
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return False  # a desktop: leave MuJoCo its default (GLFW windows for the viewer)
     try:
         check_library(name)
     except BackendError:

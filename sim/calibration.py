@@ -41,11 +41,12 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg import lapack
 
-from icsi_pipette.compare import numeric
+from icsi_pipette.compare import eigen, numeric
 from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.models import spectrum
 from icsi_pipette.models.chain import ChainCalibration, profiled_rods, profiled_stiffness, rods
 from icsi_pipette.models.params import Groups, Profile
-from icsi_pipette.models.spectrum import beam_modes, beam_static_gain
+from icsi_pipette.models.spectrum import beam_static_gain
 from icsi_pipette.sim.euler import euler_drag, prewarp, stable_timestep
 
 METHODS = ("spectrum", "plain")
@@ -62,6 +63,23 @@ PROFILE_MATCH_MAX = 16
 # constraint error (relative frequency) below which a Newton iteration that stops halving has reached
 # the eigenvalues' round-off (1e-12..3e-11 on the Fig. 7 chains); calibrate's default tolerance too
 ROUNDOFF = 1e-9
+MAX_BACKTRACK = 30  # halvings of a Newton step that lands past the chain's own critical load
+STIFFEN = (1.05, 1.1, 1.25, 1.5, 2.0)  # hinge scalings tried as the start when the plain chain is unstable
+# a spring this soft is the free tip's phi -> 0 limit: 1 - H(0) below this and the static-gain
+# constraint (whose Jacobian vanishes with phi) is left out (the chain's gain then misses by O(phi 1e-2))
+SOFT_SPRING_COMPLIANCE = 1e-4
+
+
+@functools.lru_cache(maxsize=128)
+def exact_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The beam's first `count` frequencies and tip participations (models/spectrum.py beam_modes); where
+    its scan cannot split two nearly coalesced roots (just below a flutter load) the analytic
+    eigen-solver finds them, and past the critical load refuses with the one line every method uses."""
+    try:
+        return spectrum.beam_modes(g, count)
+    except spectrum.UnresolvedRoots:
+        eigen.check_load(g)
+        return spectrum.modes_at(g, eigen.eigen(dataclasses.replace(g, kappa=0.0, eta=0.0), count).omega[:count])
 
 
 # ------------------------------------------------------------------------------ result
@@ -147,7 +165,10 @@ def _eig(ch: LinearChain, extra: np.ndarray | None = None) -> tuple[np.ndarray, 
             wr, y = w2c.real, yc.real
         order = np.argsort(wr)
         w2, y = wr[order], y[:, order]
-        u = np.linalg.inv(y).T
+        try:
+            u = np.linalg.inv(y).T
+        except np.linalg.LinAlgError:  # defective: two modes at their coalescence point
+            raise PipetteError("the calibrated chain has coalesced modes (flutter); accepted: a smaller zeta") from None
     return w2, t @ u, t @ y, np.einsum("in,in->n", u, y)
 
 
@@ -190,6 +211,8 @@ def _constraints(base: LinearChain, x: np.ndarray, target: np.ndarray, static: f
     w2, vl, vr, nrm = _eig(base, np.diag(k))
     if np.any(w2[:m] <= 0):
         raise PipetteError("calibration: a chain mode went unstable (omega^2 <= 0)")
+    if not np.all(np.abs(nrm[:m]) > 1e-300):  # l^T M r = 0: two modes coalesced (the chain's flutter point)
+        raise PipetteError("calibration: two chain modes coalesced (flutter)")
     c = [0.5 * np.log(w2[:m] / target**2)]
     jac = [0.5 * k[None, :] * (vl[:, :m] * vr[:, :m]).T / (nrm[:m, None] * w2[:m, None])]
     if static is not None:
@@ -206,8 +229,11 @@ def _newton(base: LinearChain, x: np.ndarray, x_ref: np.ndarray, target: np.ndar
     _constraints (None if the iterations ran out). Stops below `tol`, or at the round-off floor: below
     ROUNDOFF an error that no longer halves is noise (the eigenvalues' own), not progress."""
     err, prev = np.inf, np.inf
-    for _ in range(iters):
+    try:
         last = _constraints(base, x, target, static)
+    except PipetteError:  # the start is past the chain's own flutter/divergence load
+        return x, err, None
+    for _ in range(iters):
         c, jm = last[0], last[1]
         err = float(np.abs(c).max())
         if err < tol or ROUNDOFF > err > 0.5 * prev:
@@ -216,7 +242,18 @@ def _newton(base: LinearChain, x: np.ndarray, x_ref: np.ndarray, target: np.ndar
         y = np.linalg.lstsq(jm @ jm.T, jm @ (x - x_ref) - c, rcond=None)[0]
         dx = x_ref + jm.T @ y - x
         big = np.abs(dx).max()
-        x = x + (dx * (0.5 / big) if big > 0.5 else dx)
+        step = dx * (0.5 / big) if big > 0.5 else dx
+        # near the critical load a full step can cross the chain's own flutter (complex modes) or
+        # divergence (omega^2 <= 0): halve it back into the region of real, positive modes
+        for _ in range(MAX_BACKTRACK):
+            try:
+                last = _constraints(base, x + step, target, static)
+                break
+            except PipetteError:
+                step = 0.5 * step
+        else:
+            return x, err, None
+        x = x + step
     return x, err, None
 
 
@@ -229,7 +266,24 @@ def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float
     x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
     base = linear_chain(g, h, np.zeros(len(h))) if base is None else base
     x, err, _ = _newton(base, x0.copy(), x0, target, static, iters, tol)
+    if not np.isfinite(err) and g.zeta:
+        x, err = _stiffened_start(base, x0, target, static, iters, tol)
     return np.exp(x), err
+
+
+def _stiffened_start(base: LinearChain, x0: np.ndarray, target: np.ndarray, static: float | None, iters: int,
+                     tol: float) -> tuple[np.ndarray, float]:
+    """Newton from a stiffened start: a chain of N hinges has its own flutter/divergence load below the
+    beam's (the plain chain at N = 16 loses Beck's column at 0.988 of 20.05, the pinned column at
+    0.97 of 20.19), so near the beam's critical load the plain stiffness is itself unstable. Scaling
+    every hinge by s raises the chain's critical load by s; from the first such start that has real,
+    positive modes, Newton (with its backtracking) walks to the calibrated solution, whose matched
+    frequencies are the beam's and so keep it stable (x_ref stays the plain stiffness)."""
+    for s in STIFFEN:
+        x, err, _ = _newton(base, x0 + math.log(s), x0, target, static, iters, tol)
+        if np.isfinite(err):
+            return x, err
+    return x0, math.inf
 
 
 def participation_jacobian(ch: LinearChain, m: int, eig: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -328,7 +382,7 @@ def _continuous_match_count(groups: Groups, segments: int, m_max: int, static: b
     The pre-warp lowers the high targets at a large dt, so more modes are reachable there; fixing m
     by the dt -> 0 problem keeps the matched set (and the solution) the same at every timestep."""
     h = np.full(segments, 1.0 / segments)
-    om = beam_modes(groups, m_max)[0]
+    om = exact_modes(groups, m_max)[0]
     g_static = beam_static_gain(groups) if static else None
     for m in range(m_max, 0, -1):
         k, err = _solve_stiffness(groups, h, om[:m], g_static)
@@ -370,6 +424,10 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
     notes = []
     g_static = beam_static_gain(groups)
     want_static = static and groups.tip == "spring" and method == "spectrum"
+    if want_static and 1.0 - g_static < SOFT_SPRING_COMPLIANCE:
+        want_static = False
+        notes.append(f"static gain not constrained: the spring phi = {groups.phi:g} holds only "
+                     f"{1.0 - g_static:.1e} of it (the free tip's limit)")
     k, err = plain_stiffness(groups, h), 0.0
     omega_beam = np.zeros(0)
     target = np.zeros(0)
@@ -379,7 +437,7 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         if m_reach < m:
             notes.append(f"m = {m_reach}: the most modes the chain matches as dt -> 0 (of {m})")
         m = m_reach
-    beam_om, beam_p = beam_modes(groups, m) if m else (np.zeros(0), np.zeros(0))
+    beam_om, beam_p = exact_modes(groups, m) if m else (np.zeros(0), np.zeros(0))
     while m > 0:
         omega_beam = beam_om[:m]
         target = prewarp(omega_beam, groups.kappa, timestep)
@@ -401,8 +459,11 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
             method = "plain"
             notes.append("fell back to the plain stiffness")
     ch = linear_chain(groups, h, k)
+    if groups.zeta and not np.all(_eig(ch)[0] > 0):  # e.g. the plain fallback past the chain's own critical load
+        raise PipetteError(f"calibration: the N = {n} chain is unstable at zeta = {groups.zeta:g} (its own "
+                           f"flutter/divergence load is below the beam's) and no calibration matched; accepted: a smaller zeta")
     om_chain, p_chain = chain_modes(ch)
-    p_beam = beam_modes(groups, len(beam_om))[1][:m] if m else np.zeros(0)
+    p_beam = exact_modes(groups, len(beam_om))[1][:m] if m else np.zeros(0)
     dt_stable = stable_timestep(float(om_chain.max()), km)
     if timestep is not None and timestep >= dt_stable:
         notes.append(f"timestep {timestep:g} is above the Euler stability limit {dt_stable:.4g} of this chain")

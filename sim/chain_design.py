@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from icsi_pipette.errors import CaseError
+from icsi_pipette.compare import eigen
+from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models.chain import ChainCalibration, Design, chain_matrices, profiled_rods, profiled_stiffness, rods
 from icsi_pipette.models.params import Case, Groups, Profile, planar_only, plane_cases
 from icsi_pipette.sim import calibration
@@ -22,6 +23,15 @@ from icsi_pipette.sim.euler import euler_drag, stable_timestep
 
 SEGMENTS = {"default": 16, "high": 32}  # N per fidelity (docs/MUJOCO.md, section 6)
 FREE_SEGMENTS_STEP = 4  # N grows in these steps while dt stays at the output interval (_auto_segments)
+# a fast base history (a tanh step) rings modes above the matched ones: the first unmatched mode must
+# lie this many times above the excitation's rate (bandwidth_segments); 20 keeps the default's
+# discretisation error near 1 %, 50 the high's below 0.5 % (fig3_mercury: docs/MUJOCO.md section 6.6)
+BANDWIDTH_RATIO = {"default": 20.0, "high": 50.0}
+BANDWIDTH_SEGMENTS_MAX = 64  # cost ~ N^2-3: beyond this the fast step is the user's call (mujoco.segments)
+# follower load: the calibrated chain (sim/calibration.py, from a stiffened start where the plain chain
+# is past its own critical load) matches the beam's modes up to this fraction of the exact
+# flutter/divergence load (docs/MUJOCO.md section 6.6; at 1 - 1e-6 no start converges)
+MUJOCO_LOAD_FRACTION = 0.9999
 PROFILE_SEGMENTS = {"default": 32, "high": 64}  # profiled section: integrated (plain) chain (docs/variants/profile.md)
 # kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
 # "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
@@ -77,10 +87,47 @@ def segments_for(case: Case, segments: int | None = None) -> int:
     return int(n)
 
 
+def excitation_rate(case: Case) -> float:
+    """The base history's fastest rate (per unit t*): the velocity jump / bandwidth scale that sets
+    how hard the high modes ring. 2 pi for the paper's sine (b'(0+) = 2 pi a0), tau0 for a tanh step
+    (b'(0+) = tau0 a0: a near-impulse whose ringing is tau0 / 2 pi times the sine's). A smooth onset
+    only lowers the sine's (S' sin(2 pi t) stays ~ 2 pi however short t_on); a sampled history is left
+    at 2 pi (its sampling interval is no bandwidth)."""
+    b = case.base
+    rate = 2.0 * math.pi
+    if b.kind == "tanh_step":
+        rate = max(rate, b.step_rate)
+    return rate
+
+
+def bandwidth_segments(case: Case) -> int:
+    """The fewest segments (a multiple of FREE_SEGMENTS_STEP, at least the fidelity's N, at most
+    BANDWIDTH_SEGMENTS_MAX) whose first unmatched mode lies BANDWIDTH_RATIO[fidelity] times above the
+    excitation's rate: omega_{m+1} >= r x excitation_rate, m = floor(f N) - 1 the matched modes
+    (calibration.MATCH_FRACTION, one below the nominal count: what the dt -> 0 match reaches) and
+    omega_n ~ sqrt(lam) ((n - 1/2) pi)^2 (pinned (n + 1/4) pi). The paper's sine (rate 2 pi) needs
+    nothing; a fast tanh step (fig3_mercury) gets more (docs/MUJOCO.md section 6.6)."""
+    fid = case.mujoco.fidelity
+    n = SEGMENTS[fid]
+    rate = excitation_rate(case)
+    if rate <= 2.0 * math.pi * (1 + 1e-12):
+        return n
+    g = case.groups
+    shift = 0.25 if g.tip == "pinned" else -0.5
+
+    def first_unmatched(n_seg: int) -> float:
+        m = max(1, int(calibration.MATCH_FRACTION[g.tip] * n_seg) - 1)
+        return math.sqrt(g.lam) * ((m + 1 + shift) * math.pi) ** 2
+
+    while n < BANDWIDTH_SEGMENTS_MAX and first_unmatched(n) < BANDWIDTH_RATIO[fid] * rate:
+        n += FREE_SEGMENTS_STEP
+    return n
+
+
 def _auto_segments(case: Case) -> int:
     if case.profile is not None:
         return PROFILE_SEGMENTS[case.mujoco.fidelity]
-    n = max(SEGMENTS[case.mujoco.fidelity], calibration.stiff_spring_segments(case.groups))
+    n = max(SEGMENTS[case.mujoco.fidelity], calibration.stiff_spring_segments(case.groups), bandwidth_segments(case))
     # where the output interval, not stability, sets dt (long or heavy tips: slow modes), more
     # segments cost no extra steps: take them, up to the high fidelity's N (fig7c, mercury,
     # L = 2.4 mm: e_max 2.80 % at N 16, 1.63 % at 20, 1.14 % at 24; docs/MUJOCO.md section 6)
@@ -124,6 +171,14 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     """
     planar_only(case, "design (3D: design_3d)")
     g = case.groups
+    if g.zeta and case.profile is None and not eigen.far_below_critical(g):  # the exact beam's critical load
+        eigen.check_load(g)
+        bound, text = eigen.accepted_load(g, MUJOCO_LOAD_FRACTION)
+        if g.zeta >= bound:
+            raise PipetteError(f"mujoco: zeta = {g.zeta!r} is within {1 - MUJOCO_LOAD_FRACTION:.0e} of the critical load "
+                               f"zeta_c = {eigen.critical_load(g):.12g}, where a hinge chain's own critical load "
+                               f"no longer follows the beam's; accepted with --method mujoco: 0 <= zeta < {text} "
+                               f"(analytic, numeric: < {eigen.accepted_load(g)[1]})")
     n = segments_for(case, segments)
     dt = timestep_for(case, n)
     for _ in range(4):
@@ -137,6 +192,7 @@ def design(case: Case, *, segments: int | None = None) -> Design:
         dt = _automatic_timestep(case, limit)
     if n > SEGMENTS[case.mujoco.fidelity] and segments is None and not case.mujoco.segments and case.profile is None:
         why = (f"for the stiff tip spring phi = {g.phi:.4g}" if calibration.stiff_spring_segments(g) >= n
+               else f"for the excitation's rate {excitation_rate(case):.4g} per t*" if bandwidth_segments(case) >= n
                else "at no extra steps: dt stays at the output interval")
         cal = dataclasses.replace(cal, source=f"{cal.source} (N raised from {SEGMENTS[case.mujoco.fidelity]} "
                                               f"to {n} {why})")

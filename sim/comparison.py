@@ -6,10 +6,12 @@ from __future__ import annotations
 import time
 from typing import Any, Sequence
 
+import numpy as np
+
 from icsi_pipette.compare import metrics
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.results import Comparison
-from icsi_pipette.sim import solvers
+from icsi_pipette.sim import run, solvers
 
 METHODS = ("numeric", "mujoco")
 MUJOCO_META = ("segments", "timestep_star", "steps", "tracking_error", "calibration", "kinematics", "drag")
@@ -30,6 +32,8 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
         report["numeric"] = {"wall_s": time.perf_counter() - t0, "dofs": ref.meta.get("dofs")}
     else:
         report["analytic"] = {"wall_s": time.perf_counter() - t0, "modes": ref.meta["modes"]}
+    validity = solvers.judge_linear_validity(case)
+    report["linear_validity"] = validity
     traces = {}
     for name in methods:
         t0 = time.perf_counter()
@@ -37,6 +41,22 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
         entry = {**metrics.compare(ref, tr), "wall_s": time.perf_counter() - t0}
         if name == "mujoco":
             entry |= {k: tr.meta.get(k) for k in MUJOCO_META}
+            if tr.meta.get("kinematics") == "geometric" and validity.get("outside") is not None and (
+                    validity["outside"] or validity["geometric_estimate"] > metrics.GEOMETRIC_NOTE):
+                entry |= _geometric_split(case, station, segments, ref, tr)
         report[name] = entry
         traces[name] = tr
     return Comparison(report=report, reference=ref, traces=traces)
+
+
+def _geometric_split(case: Case, station: float, segments: int | None, ref, geometric) -> dict[str, Any]:
+    """The MuJoCo difference split into what it is: the same chain with linear kinematics against the
+    reference (the solver's error: e_max_linear_kinematics) and the geometric run against that linear
+    one (geometric_effect: large rotations, physics the linear PDE leaves out; relative to the
+    reference's peak)."""
+    lin = run.trace(case, station=station, segments=segments, linear=True)
+    scale = float(np.max(np.abs(ref.w_star)))
+    return {"e_max_linear_kinematics": metrics.compare(ref, lin)["e_max"],
+            "geometric_effect": float(np.max(np.abs(geometric.w_star - lin.w_star)) / scale),
+            "geometric_note": "e_max includes geometric_effect: the chain's large rotations against the linear "
+                              "PDE (physics, not solver error); the solver's own error is e_max_linear_kinematics"}

@@ -18,6 +18,8 @@ Time: one control step is the case's output interval (sim/chain_design.output_in
 `n_sub_steps` = output interval / dt MuJoCo steps, each with its own feed-forward or pulse control
 (`EnvironmentPhysics.step`); the episode lasts case.periods (time_limit, in t*), so it has
 case.samples - 1 steps and its observations are the case's output samples t* = case.time_grid().
+A nonlinear-drag case (Case.drag) gets sim/drag.py's ChainDrag before every MuJoCo step under both
+controls, as sim/run.py applies it (sim/holder.py's simulate does not apply it).
 
 Observations (OrderedDict of float64 scalars, shape ()), by name (`OBSERVATION_UNITS`):
     tip_deflection   w*(1, t*) = w_tip / a0 (absolute lateral position of the tip)       [a0]

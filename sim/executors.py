@@ -14,12 +14,12 @@ from typing import Any, Callable, Iterator
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.sim.sweep_points import evaluate, one_line
 
-
 Function = Callable[[dict[str, Any]], dict[str, Any]]  # task -> row (a module-level function: it is pickled)
 
 
 def serial(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
-           function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+           function: Function | None = None, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+    function = function or evaluate  # looked up per call (the tests patch this module's evaluate)
     for t in tasks:
         yield function(t)
 
@@ -29,7 +29,7 @@ def failed_row(task: dict[str, Any], e: BaseException) -> dict[str, Any]:
 
 
 def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
-              function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+              function: Function | None = None, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
     import concurrent.futures as cf
     import multiprocessing as mp
 
@@ -40,7 +40,7 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, 
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
     try:
         try:
-            futures = {ex.submit(function, t): t for t in tasks}
+            futures = {ex.submit(function or evaluate, t): t for t in tasks}
         finally:  # the children are started: restore the parent's environment
             for k, v in saved.items():
                 os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
@@ -58,7 +58,7 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
-                 function: Function = evaluate, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+                 function: Function | None = None, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -70,7 +70,7 @@ def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | Non
     futures = []
     try:
         # keys from the point hashes: a point already held by a long-lived cluster is not rerun
-        futures = client.map(function, tasks, key=[f"{prefix}-{t['key']}" for t in tasks], pure=False)
+        futures = client.map(function or evaluate, tasks, key=[f"{prefix}-{t['key']}" for t in tasks], pure=False)
         by_key = {f.key: t for f, t in zip(futures, tasks)}
         for f in as_completed(futures):
             try:

@@ -244,10 +244,14 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
 
 
 def _require_uniform(case: Case) -> None:
-    """The holder coupling assumes mass-proportional drag on uniform segments: refuse a profiled section."""
+    """The holder coupling assumes mass-proportional linear drag on uniform segments: refuse a profiled
+    section and the nonlinear drag (as models/casefile.py refuses [holder] with it)."""
     if case.profile is not None:
         raise PipetteError(f"holder: {case.name} has a profiled section (tapered tip or partial fill column), "
                            "not supported on the dynamic holder; use --method mujoco or numeric")
+    if case.drag is not None:
+        raise PipetteError(f"holder: {case.name} has medium.drag = nonlinear, not supported on the dynamic holder "
+                           "(the holder run has no drag hook); use --method mujoco or numeric")
 
 
 def apparent_mass(case: Case, s: complex, *, segments: int | None = None) -> complex:

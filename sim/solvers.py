@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from icsi_pipette.compare import analytic, eigen, nonlinear, numeric, tilt
+from icsi_pipette.compare import analytic, eigen, metrics, nonlinear, numeric, tilt
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import units
 from icsi_pipette.models.params import Case
@@ -33,12 +33,28 @@ def _check(method: str, accepted: tuple[str, ...]) -> None:
 
 
 def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
-          progress: bool | None = None) -> Trace:
+          progress: bool | None = None, judge: bool = False) -> Trace:
     """w*(station, t*) of `case` by `method` (TRACE_METHODS): a Trace with t_star, w_star, base_star (S,)
     on case.time_grid() (3D cases add w_z_star) and, for a physical case, its SI scale (Trace.si).
-    segments: N of the MuJoCo chain (mujoco, holder)."""
+    segments: N of the MuJoCo chain (mujoco, holder). judge: add meta["linear_validity"]
+    (`judge_linear_validity`; one more linear solution of the case)."""
     tr = _trace(case, method, station=station, segments=segments, progress=progress)
-    return dataclasses.replace(tr, si=units.si_scale(case))
+    meta = {**tr.meta, "linear_validity": judge_linear_validity(case)} if judge else tr.meta
+    return dataclasses.replace(tr, si=units.si_scale(case), meta=meta)
+
+
+def judge_linear_validity(case: Case) -> dict:
+    """Whether the case stays in Euler-Bernoulli's small-deflection range (compare/metrics.py
+    linear_validity, docs/PHYSICS.md): {"outside": True | False | None (not judged), "deflection",
+    "slope", "slope_effective", "geometric_estimate", "message"}; message: one line when outside or
+    not judged, else ""."""
+    try:
+        v = metrics.linear_validity(case)
+    except PipetteError as e:  # no linear prediction for this case: the run stands, unjudged
+        return {"outside": None, "message": f"not judged: {e}"}
+    if v is None:
+        return {"outside": None, "message": ""}
+    return {k: v[k] for k in ("outside", "deflection", "slope", "slope_effective", "geometric_estimate", "message")}
 
 
 def _trace(case: Case, method: str, *, station: float, segments: int | None, progress: bool | None) -> Trace:

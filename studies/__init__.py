@@ -1,7 +1,7 @@
 """Studies: the paper's figures, the reproduction table, the holder study and the variant studies.
 
 STUDIES is the one registry of `pipette study NAME`: name -> "module:function", each function
-run(out_dir, *, quick=False) -> summary (a JSON-ready dict; the study writes its figures into
+run(out_dir, *, quick=False, progress=None) -> summary (a JSON-ready dict; the study writes its figures into
 out_dir, drawn by renders/study_plots.py). `run(name, out_dir, quick=...)` is the one entry point: it
 also writes the summary as out_dir/summary.json. Modules load only when their study runs.
 """
@@ -21,15 +21,18 @@ STUDIES = {
     "nonlinear-drag": "icsi_pipette.studies.drag:run",
     "tilt": "icsi_pipette.studies.tilt:run",
     "holder": "icsi_pipette.studies.holder:run",
+    "shaping": "icsi_pipette.studies.shaping:run",
 }
 
 
-def run(name: str, out_dir: str | pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
-    """Run study `name` (STUDIES) into out_dir and write its summary there as summary.json; the summary."""
+def run(name: str, out_dir: str | pathlib.Path, *, quick: bool = False,
+        progress: bool | None = None) -> dict[str, Any]:
+    """Run study `name` (STUDIES) into out_dir and write its summary there as summary.json; the summary.
+    progress: the study's progress bar (None: on a terminal only; icsi_pipette/progress.py)."""
     if name not in STUDIES:
         raise PipetteError(f"study {name!r}: accepted: {', '.join(STUDIES)}")
     module, function = STUDIES[name].split(":")
     out = pathlib.Path(out_dir)
-    summary = getattr(importlib.import_module(module), function)(out, quick=quick)
+    summary = getattr(importlib.import_module(module), function)(out, quick=quick, progress=progress)
     write_json(out / "summary.json", summary)
     return summary

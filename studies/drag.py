@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette import progress as progress_bar
 from icsi_pipette.compare import metrics, nonlinear, numeric
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
@@ -65,7 +66,18 @@ def fitted_c(c: Case, target) -> tuple[float, float]:
     return float(10**res.x), metrics.compare(target, linear(res.x))["e_max"]
 
 
-def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+def run(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict[str, Any]:
+    """The study (docstring above); progress: a bar over its runs (None: on a terminal only)."""
+    names = CASES[::2] if quick else CASES
+    diameters = dict(list(DIAMETERS.items())[:1]) if quick else DIAMETERS
+    amps = AMPLITUDES[::2] if quick else AMPLITUDES
+    fills = ("fig5_empty",) if quick else ("fig5_empty", "fig5_mercury")
+    total = len(names) * (1 + len(diameters)) + len(fills) * len(amps) + 1
+    with progress_bar.bar(total, "nonlinear-drag", progress=progress, unit="run") as bar:
+        return _run(out_dir, quick=quick, bar=bar)
+
+
+def _run(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
     out_dir = pathlib.Path(out_dir)
     grid = {"periods": 2.0, "samples": 201} if quick else {}
     res = {"elements": 4, "degree": 8} if quick else {}  # quick: a coarser FE space (smoke test)
@@ -78,6 +90,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
         lin = numeric.trace(lin_case)
         entry: dict[str, Any] = {"linear": {"peak": _peak(lin), "late": _late(lin)}}
         traces[name] = {"linear c = 0.025": lin}
+        bar.update()
         for label, dia in diameters.items():
             c = drag_case(name, diameter=dia, **grid)
             tr = nonlinear.trace(c, **res)
@@ -93,6 +106,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
                 e["shear_max_N"] = p.stiffness * p.amplitude * e["peak"]
                 entry["linear"]["shear_max_N"] = p.stiffness * p.amplitude * entry["linear"]["peak"]
             entry[label] = e
+            bar.update()
         summary["cases"][name] = entry
 
     # amplitude dependence (eq. 15's D): linear is flat by construction, measured anyway
@@ -109,6 +123,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
             if not quick:
                 row["c_fitted"] = fitted_c(drag_case(name, diameter=None, amplitude=a0), tr)[0]
             rows.append(row)
+            bar.update()
         amp_rows[name] = rows
     summary["amplitude"] = amp_rows
 
@@ -118,6 +133,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
     lin_law = nonlinear.trace(base.replace(groups=dataclasses.replace(base.groups, kappa=0.0)),
                               law=lambda v: (k * v, np.full_like(v, k)), c_lin=0.5 * k, **res)
     summary["linear_law_e_max"] = metrics.compare(numeric.trace(base), lin_law)["e_max"]
+    bar.update()
 
     # MuJoCo vs the FE reference
     from icsi_pipette.sim import solvers

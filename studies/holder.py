@@ -37,6 +37,9 @@ def resonant(c: Case) -> Case:
 
 
 DEFAULT_PULSE_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury")
+# compute()'s progress ticks: the two shoulder runs, six mass-ratio cases, two trace sets, the pulse
+# study and one finite-pulse run per default case
+STAGES = 2 + 6 + 2 + 1 + len(DEFAULT_PULSE_CASES)
 
 
 def with_defaults(name: str) -> Case:
@@ -49,8 +52,12 @@ def study_cases() -> list[Case]:
     return [m5, m4, casefile.load("fig5_empty"), casefile.load("fig4_empty"), resonant(m5), resonant(m4)]
 
 
-def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
-    """All the study's numbers and the traces the figures draw (plain lists/arrays)."""
+def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES, bar=None) -> dict:
+    """All the study's numbers and the traces the figures draw (plain lists/arrays).
+    bar: a progress bar (icsi_pipette/progress.py) ticked once per stage (STAGES of them)."""
+    from icsi_pipette import progress as progress_bar
+
+    bar = bar or progress_bar.bar(None, "", progress=False)
     t0 = time.perf_counter()
     m5 = casefile.load("fig5_mercury")
     out: dict = {"cases": {}, "traces": {}}
@@ -61,6 +68,7 @@ def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
         r = holder.simulate(c, linear=True)
         fit = holder.fit_decaying_sine(r.t_star, r.base_star, t_from=c.pulse.width_star + 0.05)
         shoulder[label] = {"fit": fit, "t_star": r.t_star, "base_star": r.base_star, "t0": r.design.t0}
+        bar.update()
     out["shoulder"] = shoulder
     # (2) mass ratio, resonance
     for c in study_cases():
@@ -76,6 +84,7 @@ def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
             "ratio_below_1pct_vs_analytic": holder.threshold_ratio(rows, key="e_max_analytic"),
             "e_max_times_ratio": float(np.median([r["e_max_prescribed"] * r["mass_ratio"] for r in big])),
         }
+        bar.update()
     for c in (m5, resonant(m5)):
         tr = {}
         for mu in (10.0, 100.0, 1000.0):
@@ -86,9 +95,14 @@ def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES) -> dict:
         a = analytic.trace(c)
         tr["prescribed"] = {"w_star": a.w_star, "base_star": a.base_star}
         out["traces"][c.name] = {"t_star": a.t_star, **tr}
+        bar.update()
     # (3) pulse width and shape, same lateral impulse; the physical defaults against the impulsive start
     out["pulse"] = holder.pulse_study(m5, widths, shapes=shapes)
-    out["default_pulse"] = [holder.finite_pulse_study(with_defaults(n)) for n in DEFAULT_PULSE_CASES]
+    bar.update()
+    out["default_pulse"] = []
+    for n in DEFAULT_PULSE_CASES:
+        out["default_pulse"].append(holder.finite_pulse_study(with_defaults(n)))
+        bar.update()
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -102,14 +116,19 @@ def summary(data: dict) -> dict:
     }
 
 
-def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | None = None) -> dict:
+def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | None = None,
+          progress: bool | None = None) -> dict:
     """Compute, draw the four PNGs into out_dir (renders/study_plots.py), and write the JSON summary
-    (default out_dir/holder_summary.json)."""
+    (default out_dir/holder_summary.json). progress: a bar over the stages (None: on a terminal only)."""
+    from icsi_pipette import progress as progress_bar
     from icsi_pipette.io import atomic_write
 
-    data = compute()
-    m5 = casefile.load("fig5_mercury")
-    files = study_plots.holder_figures(data, out_dir, base=m5.base, eta=m5.groups.eta, widths=WIDTHS, shapes=SHAPES)
+    with progress_bar.bar(STAGES + 1, "holder study", progress=progress, unit="stage") as bar:
+        data = compute(bar=bar)
+        m5 = casefile.load("fig5_mercury")
+        files = study_plots.holder_figures(data, out_dir, base=m5.base, eta=m5.groups.eta, widths=WIDTHS,
+                                           shapes=SHAPES)
+        bar.update()
     summ = summary(data) | {"figures": files}
     path = pathlib.Path(summary_path) if summary_path else pathlib.Path(out_dir) / "holder_summary.json"
 
@@ -122,10 +141,10 @@ def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | Non
             "ratio_below_1pct": {k: v["ratio_below_1pct"] for k, v in data["cases"].items()}}
 
 
-def run(out_dir: str | pathlib.Path, *, quick: bool = False) -> dict:
+def run(out_dir: str | pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict:
     """The registry's entry (studies/__init__.py): `write` into out_dir (the study has one grid:
     quick changes nothing)."""
-    return write(out_dir)
+    return write(out_dir, progress=progress)
 
 
 def main(argv=None) -> int:

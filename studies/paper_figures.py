@@ -182,15 +182,18 @@ def expected_files(only: list[str] | None = None) -> list[str]:
     return [f"{f}{p}.png" for f in (only or FIGURES) for p in (PANELS[f] or [""])]
 
 
-def write_all(out: str, *, mujoco: bool = True, only: list[str] | None = None) -> dict[str, Any]:
-    """`pipette figures`: every figure's PNG(s) into OUT; returns {files, wall_s per figure}."""
+def write_all(out: str, *, mujoco: bool = True, only: list[str] | None = None,
+              progress: bool | None = None) -> dict[str, Any]:
+    """`pipette figures`: every figure's PNG(s) into OUT; returns {files, wall_s per figure}.
+    progress: a bar over the figures (None: on a terminal only; icsi_pipette/progress.py)."""
     with np.errstate(over="ignore"):  # tanh_step's 1/cosh^2 overflows harmlessly to 0 at large t
-        return _write_all(out, mujoco=mujoco, only=only)
+        return _write_all(out, mujoco=mujoco, only=only, progress=progress)
 
 
-def _write_all(out: str, *, mujoco: bool, only: list[str] | None) -> dict[str, Any]:
+def _write_all(out: str, *, mujoco: bool, only: list[str] | None, progress: bool | None) -> dict[str, Any]:
     import pathlib
 
+    from icsi_pipette import progress as progress_bar
     from icsi_pipette.errors import PipetteError
     from icsi_pipette.renders import plots
 
@@ -201,10 +204,13 @@ def _write_all(out: str, *, mujoco: bool, only: list[str] | None) -> dict[str, A
     folder = pathlib.Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     files, wall = [], {}
-    for name in chosen:
-        t0 = time.perf_counter()
-        fn = globals()[name]
-        data = fn(mujoco=mujoco) if name in ("fig3", "fig4", "fig5", "fig6") else fn()
-        files += [str(p) for p in getattr(plots, name)(data, folder)]
-        wall[name] = round(time.perf_counter() - t0, 2)
+    with progress_bar.bar(len(chosen), "figures", progress=progress, unit="fig") as bar:
+        for name in chosen:
+            bar.set_postfix_str(name)
+            t0 = time.perf_counter()
+            fn = globals()[name]
+            data = fn(mujoco=mujoco) if name in ("fig3", "fig4", "fig5", "fig6") else fn()
+            files += [str(p) for p in getattr(plots, name)(data, folder)]
+            wall[name] = round(time.perf_counter() - t0, 2)
+            bar.update()
     return {"out": str(folder), "files": files, "wall_s": wall, "mujoco": mujoco}

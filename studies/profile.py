@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette import progress as progress_bar
 from icsi_pipette.compare import metrics, numeric
 from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
@@ -68,13 +69,15 @@ def _limit(c_profiled: Case, c_uniform: Case, *, exact: bool) -> dict[str, float
             "omega_rel": float(np.max(np.abs(om / ref_om - 1)))}
 
 
-def _series(points: list[tuple[float, Case]], *, quick: bool) -> dict[str, list]:
-    """One curve of a study: x and _point's values per (x, case)."""
+def _series(points: list[tuple[float, Case]], *, quick: bool, bar=None) -> dict[str, list]:
+    """One curve of a study: x and _point's values per (x, case); bar: ticked once per point."""
     s: dict[str, list] = {"x": [], "omega": [], "peak_w_star": []}
     for x, c in points:
         for k, v in _point(c, quick=quick).items():
             s.setdefault(k, []).append(v)
         s["x"].append(float(x))
+        if bar is not None:
+            bar.update()
     return s
 
 
@@ -83,11 +86,16 @@ def _overlay_summary(ov: dict[str, Any], **where) -> dict[str, Any]:
         "case": "fig5_mercury", **where}
 
 
-def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+def partial_fill(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict[str, Any]:
     """A mercury column over x* in [0, L_f/L] from the shoulder, the rest empty, L_f/L from 0 to 1.
 
     L_f = 0 is the empty case itself; the limits are checked against the bundled cases (summary
-    "limits"). Writes variant_partial_fill.png."""
+    "limits"). Writes variant_partial_fill.png. progress: a bar (None: on a terminal only)."""
+    with progress_bar.bar(2 * (3 if quick else 21) + 1, "partial-fill", progress=progress, unit="case") as bar:
+        return _partial_fill(out_dir, quick=quick, bar=bar)
+
+
+def _partial_fill(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
     t_wall = time.perf_counter()
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -98,7 +106,7 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
         series[f"{fig} mercury column"] = _series(
             [(xf, _case(f"{fig}_empty", quick=quick) if xf == 0.0 else
               _case(f"{fig}_mercury", quick=quick, fill={"column_length": float(xf) * tip})) for xf in fractions],
-            quick=quick)
+            quick=quick, bar=bar)
     length = _case("fig5_mercury", quick=quick).physical.length
     limits = {
         "empty_at_0.01": _limit(_case("fig5_mercury", quick=quick, fill={"column_length": 0.01 * length}),
@@ -108,6 +116,7 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
     }
     ov_case = _case("fig5_mercury", quick=quick, fill={"column_length": OVERLAY_FRACTION * length})
     ov = _overlay(ov_case, quick=quick)
+    bar.update()
     path = out_dir / "variant_partial_fill.png"
     study_plots.profile_figure(path, "column length $L_f / L$", series, ov,
                                f"fig5 mercury, $L_f/L$ = {OVERLAY_FRACTION:g}: tip trace", free=FREE, spring=SPRING)
@@ -117,9 +126,15 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any
             "wall_s": time.perf_counter() - t_wall}
 
 
-def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+def taper(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict[str, Any]:
     """Tip outer diameter Do_tip / Do from 1 down to 0.4 (Di / Do = 0.8 kept), empty and mercury,
-    free tip in liquid (fig5) and spring tip (fig6). Writes variant_taper.png."""
+    free tip in liquid (fig5) and spring tip (fig6). Writes variant_taper.png. progress: a bar
+    (None: on a terminal only)."""
+    with progress_bar.bar(4 * (3 if quick else 13) + 1, "taper", progress=progress, unit="case") as bar:
+        return _taper(out_dir, quick=quick, bar=bar)
+
+
+def _taper(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
     t_wall = time.perf_counter()
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -131,11 +146,12 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
             series[f"{fig} {fill}"] = _series(
                 [(r, _case(f"{fig}_{fill}", quick=quick, pipette={"tip_outer_diameter": float(r) * do,
                                                                    "tip_inner_diameter": float(r) * WALL_RATIO * do}))
-                 for r in ratios], quick=quick)
+                 for r in ratios], quick=quick, bar=bar)
     do = _case("fig5_mercury", quick=quick).physical.outer_diameter
     ov_case = _case("fig5_mercury", quick=quick, pipette={"tip_outer_diameter": OVERLAY_TAPER * do,
                                                           "tip_inner_diameter": OVERLAY_TAPER * WALL_RATIO * do})
     ov = _overlay(ov_case, quick=quick)
+    bar.update()
     path = out_dir / "variant_taper.png"
     study_plots.profile_figure(path, r"tip diameter ratio $D_{o,tip} / D_o$", series, ov,
                                f"fig5 mercury, $D_{{o,tip}}/D_o$ = {OVERLAY_TAPER:g}: tip trace", free=FREE, spring=SPRING)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette import progress as progress_bar
 from icsi_pipette.compare import analytic, tilt
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
@@ -65,13 +66,25 @@ def _orbit(c: Case) -> dict[str, Any]:
             "segments": mj.meta["segments"], "wall_s": wall}
 
 
-def compute(*, quick: bool = False) -> dict[str, Any]:
-    t0 = time.perf_counter()
+def compute(*, quick: bool = False, progress: bool | None = None) -> dict[str, Any]:
+    """progress: a bar over the study's runs (None: on a terminal only)."""
     fills = FILLS[:1] if quick else FILLS
     alphas = (0.0, 60.0) if quick else ALPHAS
     ratios = (5.0,) if quick else RATIOS
-    output = QUICK_OUTPUT if quick else None
-    sweep = {f: {q: [_metrics(_tilted(f, a, q, output)) for a in alphas] for q in ratios} for f in fills}
+    with progress_bar.bar(len(fills) * (len(ratios) * len(alphas) + 1), "tilt", progress=progress,
+                          unit="run") as bar:
+        return _compute(fills, alphas, ratios, QUICK_OUTPUT if quick else None, bar)
+
+
+def _compute(fills, alphas, ratios, output, bar) -> dict[str, Any]:
+    t0 = time.perf_counter()
+
+    def point(f, a, q):
+        out = _metrics(_tilted(f, a, q, output))
+        bar.update()
+        return out
+
+    sweep = {f: {q: [point(f, a, q) for a in alphas] for q in ratios} for f in fills}
     baseline = {}
     orbits = {}
     for f in fills:
@@ -82,6 +95,7 @@ def compute(*, quick: bool = False) -> dict[str, Any]:
         orbits[f"{f}_tilted"] = _orbit(_tilted(f, ORBIT_ALPHA, ORBIT_RATIO, output))
         orbits[f"{f}_eccentric"] = _orbit(tilt.variant(f"fig6_{f}", output=output,
                                                        excitation={**ECCENTRIC, "onset_time": ONSET_PERIODS / f0}))
+        bar.update()
     return {"alphas": alphas, "ratios": ratios, "fills": fills, "sweep": sweep, "baseline": baseline,
             "orbits": orbits, "wall_s": time.perf_counter() - t0}
 
@@ -95,11 +109,11 @@ def summary(data: dict[str, Any]) -> dict[str, Any]:
             "wall_s": data["wall_s"]}
 
 
-def run(out_dir: pathlib.Path, *, quick: bool = False) -> dict[str, Any]:
+def run(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict[str, Any]:
     """Compute, write out_dir/variant_tilt.png, return the summary (JSON-able)."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    data = compute(quick=quick)
+    data = compute(quick=quick, progress=progress)
     png = out / "variant_tilt.png"
     study_plots.tilt_figure(data, png, azimuth=AZIMUTH, orbit_alpha=ORBIT_ALPHA, orbit_ratio=ORBIT_RATIO)
     return {**summary(data), "figures": [str(png)], "quick": quick}

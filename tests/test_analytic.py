@@ -71,7 +71,7 @@ def test_beck_column_flutter_and_pinned_buckling():
     # clamped-pinned buckling: alpha = 4.4934 (tan a = a), zeta/lam = 20.19
     assert eigen.critical_load(_groups(tip="pinned")) == pytest.approx(4.493409457909064**2, rel=1e-5)
     assert eigen.eigen(_groups(zeta=19.0), 10).omega[0] > 0  # 0.95 of the flutter load still solves
-    with pytest.raises(PipetteError, match=r"zeta = 21 exceeds the flutter load ~20.05"):
+    with pytest.raises(PipetteError, match=r"zeta = 21.0 is at or beyond the flutter load zeta_c = 20.0509536"):
         eigen.eigen(_groups(zeta=21.0), 10)
 
 

@@ -130,7 +130,7 @@ BAD = [
     ({"medium": {"damping": -1.0}}, "medium.damping"),
     ({"membrane": {"contact": "glued"}}, "membrane.contact"),
     ({"membrane": {"contact": "spring"}}, "membrane.stiffness"),
-    ({"membrane": {"axial_force": 1e-6}}, "membrane.axial_force"),
+    ({"membrane": {"axial_force": -1e-6}}, "membrane.axial_force"),  # a free tip takes zeta (Beck), not T < 0
     ({"excitation": {"kind": "square"}}, "excitation.kind"),
     ({"excitation": {"amplitude": 0.0}}, "excitation.amplitude"),
     ({"excitation": {"kind": "tanh_step"}}, "excitation.step_rate"),
@@ -167,7 +167,8 @@ def test_missing_required_field():
     ({"lambda": 0.0}, "scaled.lambda"),
     ({"lambda": 1.0, "kappa": -2.0}, "scaled.kappa"),
     ({"lambda": 1.0, "tip": "spring"}, "scaled.phi"),
-    ({"lambda": 1.0, "zeta": 1.0}, "scaled.zeta"),
+    ({"lambda": 1.0, "zeta": -1.0}, "scaled.zeta"),  # zeta >= 0 on a free tip is Beck's column
+    ({"lambda": 1.0, "phi": 2.0}, "scaled.phi"),  # a free tip has no spring
     ({"lambda": 1.0, "tip": "pinned", "phi": 3.0}, "scaled.phi"),
     ({"lambda": 1.0, "beta": 3.0}, "scaled.beta"),
     ({"kappa": 1.0}, "scaled.lambda"),

@@ -142,9 +142,12 @@ def test_bad_holder_and_pulse_values_name_the_field(base, over, field):
     assert f"x.toml: {field}" in msg and "\n" not in msg
 
 
-def test_holder_run_without_holder_table_is_a_case_error(mercury):
-    with pytest.raises(CaseError, match=r"\[holder\]: missing"):
-        holder.trace(mercury)
+def test_holder_run_without_holder_table_uses_the_documented_defaults(mercury):
+    # no [holder] table: the run applies an empty table's defaults (docs/HOLDER.md), not an error
+    tr = holder.trace(mercury)
+    given = holder.trace(casefile.with_changes("fig5_mercury", {"holder": {}}))
+    assert np.array_equal(tr.w_star, given.w_star)
+    assert tr.meta["holder_mass_kg"] == pytest.approx(1e-5)
 
 
 def test_no_holder_table_keeps_the_prescribed_case(mercury):
@@ -164,4 +167,5 @@ def test_cli_trace_method_holder(tmp_path):
     header = lines[0].split(",")
     rows = np.array([[float(v) for v in x.split(",")] for x in lines[1:]])
     assert np.max(np.abs(rows[:, header.index("base_star")])) > 0.1  # the pulse moved the shoulder
-    assert cli.main(["trace", "fig5_mercury", "--method", "holder", "--out", str(tmp_path / "x.csv")]) == 2
+    # without the tables: the documented defaults (an empty [holder])
+    assert cli.main(["trace", "fig5_mercury", "--method", "holder", "--out", str(tmp_path / "x.csv")]) == 0

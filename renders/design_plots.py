@@ -1,0 +1,56 @@
+"""Figures of `pipette design` and of the shaper study: plain data in (lists, dicts), PNGs out."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from icsi_pipette.renders import canvas
+
+
+def history(path, scenarios: dict[str, list[float]], *, penalty: float) -> str:
+    """Objective of every evaluation (dots; infeasible ones left out) and the best so far, per scenario."""
+    plt = canvas.pyplot()
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.2), squeeze=False)
+    for ax, (name, h) in zip(axes[0], scenarios.items()):
+        h = np.asarray(h, float)
+        ok = h < penalty
+        n = np.arange(1, len(h) + 1)
+        ax.semilogy(n[ok], np.maximum(h[ok], 1e-6), ".", ms=3, alpha=0.5, label="evaluated")
+        best = np.minimum.accumulate(np.where(ok, h, np.inf))
+        ax.semilogy(n, np.maximum(best, 1e-6), "-", lw=1.5, label="best so far")
+        ax.set_xlabel("evaluation")
+        ax.set_ylabel("objective")
+        ax.set_title(name)
+        ax.legend(fontsize=7)
+    return canvas.save(fig, path, dpi=110, tight=True)
+
+
+def tip_traces(path, curves: list[dict], *, title: str) -> str:
+    """Tip deflection w(L, t) [um] against t [ms]: one curve per dict {label, t_ms, w_um, style?}."""
+    plt = canvas.pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.4))
+    for c in curves:
+        ax.plot(c["t_ms"], c["w_um"], c.get("style", "-"), lw=c.get("lw", 1.2), label=c["label"])
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel("tip deflection w(L, t) [um]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    return canvas.save(fig, path, dpi=110, tight=True)
+
+
+def robustness(path, rows: list[dict], *, keys: tuple[str, ...], labels: dict[str, str], title: str) -> str:
+    """The shaper study's robustness curves: metric / unshaped against the frequency error, per shaper."""
+    plt = canvas.pyplot()
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.0 * len(keys), 3.3), squeeze=False)
+    kinds = sorted({r["shaper"] for r in rows if r["shaper"] != "none"}, key=["zv", "zvd", "ei"].index)
+    for ax, key in zip(axes[0], keys):
+        for k in kinds:
+            sel = sorted((r for r in rows if r["shaper"] == k), key=lambda r: r["frequency_error"])
+            ax.plot([100 * r["frequency_error"] for r in sel], [r[key] for r in sel], "o-", ms=3, label=k.upper())
+        ax.axhline(1.0, color="0.5", lw=0.8, ls="--", label="unshaped")
+        ax.set_xlabel("design frequency error e [%]  (shaper at f_h (1 + e))")
+        ax.set_ylabel(labels[key])
+        ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    return canvas.save(fig, path, dpi=110, tight=True)

@@ -1,0 +1,349 @@
+"""Design problems (models/problem.py) on the fast solver, resumable and parallel; the optimum re-simulated in MuJoCo.
+
+One design = the problem's base case with the variables' case-file keys set, driven by the free
+holder's response to the axial pulse (the paper's impulsive decaying sine: an ideal impulse on a rigid
+holder) shaped by the drive's shaper (models/shaping.py). The model is linear and time-invariant, so
+the shaped response is exactly the superposition sum_i A_i w_1(t - t_i) of the unshaped trace w_1 of
+sim/solvers.py reference_method (analytic; finite elements for profiled sections), with the shaper's
+times rounded to the output grid (both here and in the MuJoCo run: the identical drive on both sides).
+Holder keys act at a fixed axial impulse (the piezo's pulse is the given): the free holder's shoulder
+rings at f_h, decays at eps_h, with amplitude a0 (e / e_ref) (M_ref / M) (f_ref / f_h).
+
+Each evaluated design is one JSON row in the journal (sim/journal.py), keyed by its values and the
+problem's fingerprint: a rerun, or a second scenario that visits the same design, computes nothing
+again. Designs run on sim/executors.py (serial, processes, Dask) through `evaluate`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.models import shaping, units
+from icsi_pipette.models.params import HOLDER_COUPLING, HOLDER_MASS_KG, Case
+from icsi_pipette.models.problem import CONSTRAINTS, Objective, Problem, Scenario
+from icsi_pipette.sim import executors, journal, solvers
+from icsi_pipette.sim.sweep_points import one_line
+
+PENALTY = 1e3  # objective of an infeasible or failed design (plus its relative constraint violation)
+METRIC_COLUMNS = {"shear_force": "shear_force_n", "peak_deflection": "peak_deflection_m",
+                  "residual_rms": "residual_rms_m"}
+
+
+# ------------------------------------------------------------------------------ one design
+@dataclasses.dataclass(frozen=True)
+class Design:
+    """A decoded design: the prescribed-base case, the shoulder amplitude factor (fixed axial impulse),
+    the shaper (t*, the case's f0) and the holder table the MuJoCo check uses."""
+
+    values: dict
+    case: Case
+    factor: float
+    shaper: shaping.Shaper
+    holder_table: dict
+
+
+@functools.lru_cache(maxsize=8)
+def _base(problem: Problem, quick: bool) -> Case:
+    return problem.base_case(quick)
+
+
+def build(problem: Problem, values: dict, quick: bool = False) -> Design:
+    """The design of `values` ({key: value}); raises CaseError for an invalid combination."""
+    base = _base(problem, quick)
+    drive = {**dict(problem.drive), **{k: v for k, v in values.items() if k.startswith("drive.")}}
+    changes = {k: v for k, v in values.items() if not k.startswith(("drive.", "holder."))}
+    p = base.physical
+    f_h = float(values.get("holder.frequency", p.frequency))
+    eps_h = float(values.get("holder.decay_rate", p.decay_rate))
+    mass = float(values.get("holder.mass", HOLDER_MASS_KG))
+    coupling = float(values.get("holder.coupling", HOLDER_COUPLING))
+    if "holder.frequency" in values or "holder.decay_rate" in values:
+        changes["excitation.frequency"], changes["excitation.decay_rate"] = f_h, eps_h
+    case = base.replace(changes) if changes else base
+    factor = (coupling / HOLDER_COUPLING) * (HOLDER_MASS_KG / mass) * (p.frequency / f_h)
+    wn, zeta = shaping.damping_ratio(2 * math.pi * (1 + float(drive["drive.frequency_error"])), case.groups.eta)
+    shaper = shaping.design(drive["drive.shaper"], wn, zeta, tolerance=float(drive["drive.tolerance"]))
+    dt_out = case.periods / (case.samples - 1)
+    return Design(values=dict(values), case=case, factor=factor, shaper=shaper.quantised(dt_out),
+                  holder_table={"mass": mass, "coupling": coupling})
+
+
+def superpose(x: np.ndarray, shaper: shaping.Shaper, interval: float) -> np.ndarray:
+    """sum_i A_i x(t - t_i) on a uniform grid of `interval` (x zero before 0): (S,) -> (S,)."""
+    out = np.zeros_like(x)
+    for n, a in zip(shaper.steps(interval), shaper.amplitudes):
+        if n < len(x):
+            out[n:] += a * x[: len(x) - n]
+    return out
+
+
+def response(d: Design, method: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """(t* (S,), w* (S,), b* (S,), method): the shaped tip and shoulder histories / a0 by the fast solver
+    (or `method` with a prescribed base: "mujoco" superposes the MuJoCo chain's unshaped run)."""
+    method = method or solvers.reference_method(d.case)
+    tr = solvers.trace(d.case, method)
+    dt = tr.t_star[1] - tr.t_star[0]
+    return (tr.t_star, d.factor * superpose(tr.w_star, d.shaper, dt), d.factor * superpose(tr.base_star, d.shaper, dt),
+            method)
+
+
+def metrics(case: Case, t: np.ndarray, w: np.ndarray, b: np.ndarray, residual_periods: float) -> dict:
+    """The objectives' metrics in SI (models/problem.py METRICS)."""
+    last = t >= t[-1] - residual_periods - 1e-12
+    out = {"peak_deflection_m": float(units.metres(case, np.max(np.abs(w - b)))),
+           "residual_rms_m": float(units.metres(case, math.sqrt(float(np.mean(w[last] ** 2))))),
+           "peak_tip_m": float(units.metres(case, np.max(np.abs(w))))}
+    out["shear_force_n"] = float(np.max(np.abs(units.spring_force(case, w)))) if case.groups.tip == "spring" else None
+    return out
+
+
+def violations(problem: Problem, d: Design) -> dict[str, float]:
+    """Constraint violations as fractions of their limits (models/problem.py CONSTRAINTS); {} if feasible."""
+    p, prof = d.case.physical, d.case.profile
+    di_tip = prof.tip_inner * p.outer_diameter if prof is not None else p.inner_diameter
+    do_max = max(p.outer_diameter, prof.tip_outer * p.outer_diameter if prof is not None else 0.0)
+    wall = min(p.outer_diameter - p.inner_diameter,
+               (prof.tip_outer - prof.tip_inner) * p.outer_diameter if prof is not None else math.inf) / 2
+    have = {"min_inner_diameter": (min(p.inner_diameter, di_tip), -1), "max_outer_diameter": (do_max, 1),
+            "min_wall": (wall, -1), "max_stroke_duration": (float(units.seconds(d.case, d.shaper.duration)), 1)}
+    out = {}
+    for name, limit in problem.constraints:
+        value, sign = have[name]
+        excess = sign * (value - limit) / limit
+        if excess > 1e-12:
+            out[name] = excess
+    return out
+
+
+def evaluate(task: dict[str, Any]) -> dict[str, Any]:
+    """One design -> one journal row (module level: sim/executors.py pickles it)."""
+    t0 = time.perf_counter()
+    problem, values = task["problem"], task["values"]
+    row = {"key": task["key"], "index": task["index"], **values}
+    try:
+        d = build(problem, values, task.get("quick", False))
+    except (CaseError, PipetteError) as e:
+        return {**row, "status": f"invalid: {one_line(e)}", "violation": 1.0, "wall_s": 0.0}
+    seconds = functools.partial(units.seconds, d.case)
+    row |= {"stroke_duration_s": float(seconds(d.shaper.duration)), "stroke_centroid_s": float(seconds(d.shaper.centroid)),
+            "shaper_times_s": [float(seconds(t)) for t in d.shaper.times], "shaper_amplitudes": list(d.shaper.amplitudes)}
+    bad = violations(problem, d)
+    if bad:
+        return {**row, "status": "infeasible: " + ", ".join(bad), "violation": float(sum(bad.values())),
+                "wall_s": time.perf_counter() - t0}
+    try:
+        t, w, b, method = response(d)
+    except (CaseError, PipetteError) as e:
+        return {**row, "status": f"failed: {one_line(e)}", "violation": 1.0, "wall_s": time.perf_counter() - t0}
+    return {**row, **metrics(d.case, t, w, b, problem.residual_periods), "solver": method, "status": "ok",
+            "violation": 0.0, "wall_s": time.perf_counter() - t0}
+
+
+# ------------------------------------------------------------------------------ objectives
+def objective(scenario: Scenario, row: dict, refs: dict[str, dict]) -> float:
+    """The scenario's scalar: sum of weights x terms; minimize value / scale, maximize -value / scale,
+    match |value / target - 1|; scale = the first reference's value (dimensionless terms).
+    Infeasible or failed designs: PENALTY + violation."""
+    if row.get("status") != "ok":
+        return PENALTY + float(row.get("violation", 1.0))
+    first = next(iter(refs.values()))
+    total = 0.0
+    for o in scenario.objectives:
+        col = METRIC_COLUMNS[o.metric]
+        v = row[col]
+        if o.goal == "match":
+            target = refs[o.target][col] if isinstance(o.target, str) else o.target
+            total += o.weight * abs(v / target - 1.0)
+        else:
+            scale = first[col] or 1.0
+            total += o.weight * (v / scale if o.goal == "minimize" else -v / scale)
+    return float(total)
+
+
+def target_values(scenario: Scenario, refs: dict[str, dict]) -> dict[str, float | None]:
+    return {o.metric: (refs[o.target][METRIC_COLUMNS[o.metric]] if isinstance(o.target, str) else o.target)
+            for o in scenario.objectives}
+
+
+# ------------------------------------------------------------------------------ the run
+def _key(fingerprint: str, values: dict) -> str:
+    norm = {k: (float(f"{v:.12g}") if isinstance(v, float) else v) for k, v in sorted(values.items())}
+    return hashlib.sha1(json.dumps([fingerprint, norm], sort_keys=True).encode()).hexdigest()[:16]
+
+
+class Evaluator:
+    """Designs -> rows through the journal and an executor; counts what it computed and reused."""
+
+    def __init__(self, problem: Problem, out_dir: pathlib.Path, *, quick: bool, workers: int,
+                 scheduler: str | None, bar=None):
+        self.problem, self.quick, self.workers, self.scheduler, self.bar = problem, quick, workers, scheduler, bar
+        self.fingerprint = problem.fingerprint(quick)
+        self.path = out_dir / f"{problem.name}{'_quick' if quick else ''}.journal.jsonl"
+        self.rows = journal.read_journal(self.path)
+        self.computed = self.reused = 0
+        self.seen: dict[str, dict] = {}  # this run's designs, in first-seen order
+        self.fd = journal.open_journal(self.path)
+        self.executor = (executors.dask_cluster if scheduler else executors.processes if workers > 1
+                         else executors.serial)
+
+    def close(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
+
+    def decode(self, x) -> dict:
+        return {v.key: v.decode(xi) for v, xi in zip(self.problem.variables, x)}
+
+    def rows_for(self, designs: list[dict]) -> list[dict]:
+        keys = [_key(self.fingerprint, v) for v in designs]
+        todo, queued, counted = [], set(), set()
+        for k, v in zip(keys, designs):
+            if k in self.rows:
+                if k not in self.seen and k not in counted:
+                    self.reused += 1
+                    counted.add(k)
+            elif k not in queued:
+                queued.add(k)
+                todo.append({"index": len(self.rows) + len(todo), "key": k, "values": v, "problem": self.problem,
+                             "quick": self.quick})
+        if todo:
+            for row in self.executor(todo, self.workers, self.scheduler, function=evaluate, prefix="design"):
+                if "status" not in row or row["status"].startswith("failed: worker"):
+                    row = {**row, "violation": 1.0}
+                journal.append(self.fd, row)
+                self.rows[row["key"]] = row
+                self.computed += 1
+                if self.bar is not None:
+                    self.bar.update(1)
+        for k in keys:
+            self.seen.setdefault(k, self.rows[k])
+        return [self.rows[k] for k in keys]
+
+
+@dataclasses.dataclass
+class ScenarioResult:
+    scenario: Scenario
+    best: dict  # the optimum's row
+    best_objective: float
+    history: list[float]  # objective of every evaluation, in the optimiser's order
+    evaluations: int
+    message: str
+
+
+def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> ScenarioResult:
+    """One scenario on the evaluator: scipy differential evolution (fixed seed, polish off, integral
+    choice variables) or Nelder-Mead from the best points of a Latin-hypercube sample."""
+    from scipy.optimize import differential_evolution, minimize
+    from scipy.stats import qmc
+
+    prob = ev.problem
+    opt = prob.settings(ev.quick)
+    bounds = [v.bounds for v in prob.variables]
+    history: list[float] = []
+    best: list = [math.inf, None]
+
+    def score(row: dict) -> float:
+        f = objective(scenario, row, refs)
+        history.append(f)
+        if f < best[0]:
+            best[0], best[1] = f, row
+        return f
+
+    def mapper(func: Callable, xs) -> list[float]:
+        xs = [np.asarray(x) for x in xs]
+        return [score(r) for r in ev.rows_for([ev.decode(x) for x in xs])]
+
+    if opt.method == "differential_evolution":
+        res = differential_evolution(lambda x: 0.0, bounds, rng=np.random.default_rng(opt.seed), popsize=opt.popsize,
+                                     maxiter=opt.maxiter, tol=opt.tol, polish=False, updating="deferred",
+                                     workers=mapper, integrality=[v.integral for v in prob.variables],
+                                     init="latinhypercube")
+        message = str(res.message)
+    else:
+        lo, hi = np.array(bounds).T
+        sample = qmc.scale(qmc.LatinHypercube(d=len(bounds), seed=opt.seed).random(opt.popsize * len(bounds)), lo, hi)
+        f0 = mapper(None, sample)
+        starts = sample[np.argsort(f0)[: opt.restarts]]
+        for x0 in starts:
+            minimize(lambda x: mapper(None, [x])[0], x0, method="Nelder-Mead", bounds=bounds,
+                     options={"maxiter": opt.maxiter * len(bounds), "xatol": opt.tol, "fatol": opt.tol})
+        message = f"Nelder-Mead from the best {len(starts)} of {len(sample)} Latin-hypercube points"
+    return ScenarioResult(scenario=scenario, best=best[1], best_objective=best[0], history=history,
+                          evaluations=len(history), message=message)
+
+
+def references(ev: Evaluator) -> dict[str, dict]:
+    """The reference fills on the base pipette with the unshaped drive: {fill: row}, first = scale."""
+    designs = [{"fill.material": f, "drive.shaper": "none", "drive.frequency_error": 0.0} for f in ev.problem.references]
+    rows = ev.rows_for(designs)
+    bad = [f for f, r in zip(ev.problem.references, rows) if r.get("status") != "ok"]
+    if bad:
+        raise PipetteError(f"{ev.problem.source}: problem.references: {bad[0]}: {rows[0].get('status')}")
+    return dict(zip(ev.problem.references, rows))
+
+
+def progress_bar(total: int, label: str, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit="design", file=sys.stderr, dynamic_ncols=True,
+                disable=not (enabled and sys.stderr.isatty()))
+
+
+# ------------------------------------------------------------------------------ MuJoCo check
+def mujoco_check(problem: Problem, values: dict, quick: bool = False, *, floors: dict | None = None) -> dict:
+    """The design re-simulated in MuJoCo: with the holder live (sim/holder.py, ideal axial impulse
+    shaped by the design's shaper, the holder's mass and coupling) for a uniform section; a profiled
+    section (the holder refuses it) on the prescribed base (the MuJoCo chain's unshaped run
+    superposed). Returns the fast and MuJoCo metrics, their relative differences (MuJoCo - fast) /
+    max(|fast|, floor): floors {metric column: value} keep a vanishing metric (a residual cancelled by
+    the shaper to 1e-21) from dividing round-off by round-off; and the method."""
+    from icsi_pipette.sim import holder
+
+    d = build(problem, values, quick)
+    t, w, b, fast_method = response(d)
+    fast = metrics(d.case, t, w, b, problem.residual_periods)
+    t0 = time.perf_counter()
+    if d.case.profile is None:
+        a0 = d.case.physical.amplitude
+        hc = d.case.replace({"holder": d.holder_table, "pulse": {"width": 0.0, "amplitude": a0 * d.factor}})
+        train = functools.partial(_train, hc.pulse, d.shaper)
+        tr = holder.trace(hc, pulse_train=train)
+        mj_t, mj_w, mj_b, method = tr.t_star, tr.w_star, tr.base_star, "holder"
+    else:
+        mj_t, mj_w, mj_b, method = response(d, "mujoco")
+        method = "mujoco (prescribed base, superposed: the holder refuses profiled sections)"
+    mj = metrics(d.case, mj_t, mj_w, mj_b, problem.residual_periods)
+    floors = floors or {}
+    agree = {k: (mj[k] - fast[k]) / max(abs(fast[k]), floors.get(k, 0.0), 1e-300) for k in fast if fast[k] is not None}
+    return {"fast_method": fast_method, "mujoco_method": method, "fast": fast, "mujoco": mj, "relative_difference": agree,
+            "mujoco_wall_s": time.perf_counter() - t0,
+            "traces": {"t_ms": (np.asarray(units.seconds(d.case, t)) * 1e3).tolist(),
+                       "fast_um": (np.asarray(units.metres(d.case, w)) * 1e6).tolist(),
+                       "mujoco_um": (np.asarray(units.metres(d.case, mj_w)) * 1e6).tolist(),
+                       "base_um": (np.asarray(units.metres(d.case, b)) * 1e6).tolist()}}
+
+
+def _train(pulse, shaper, timestep: float, steps: int, start: int) -> np.ndarray:
+    return shaping.train_steps(pulse, shaper, timestep=timestep, steps=steps, start=start)
+
+
+def objectives_text(o: Objective) -> str:
+    return f"{o.goal} {o.metric}" + (f" to {o.target}" if o.goal == "match" else "") + \
+        (f" (weight {o.weight:g})" if o.weight != 1 else "")
+
+
+def constraint_table(problem: Problem) -> list[dict]:
+    return [{"name": k, "limit": v, "unit": CONSTRAINTS[k][0], "rationale": CONSTRAINTS[k][1]}
+            for k, v in problem.constraints]

@@ -1,0 +1,159 @@
+"""`pipette design PROBLEM.toml`: optimise each scenario of a design problem on the fast solver, check
+the optima in MuJoCo, compare with the reference fills and write the outputs (docs/DESIGN.md):
+
+    OUT/<name>.csv            every evaluated design (values, metrics, each scenario's objective, status)
+    OUT/<name>.json           per scenario: the optimum, its fast and MuJoCo metrics and their agreement,
+                              the baselines (mercury, empty, Fluorinert), the run's counts and times
+    OUT/<name>.journal.jsonl  the resume journal (a rerun recomputes nothing already in it)
+    OUT/history.png           objective history;  OUT/<scenario>_trace.png: the optimum's tip trace
+                              against the mercury and empty baselines;  OUT/mercury_vs_<scenario>.mp4
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import time
+from typing import Any
+
+from icsi_pipette.io import write_json
+from icsi_pipette.models import problem as problems
+from icsi_pipette.renders import design_plots
+from icsi_pipette.sim import journal, optimise
+
+
+def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = None, quick: bool = False,
+                workers: int = 1, scheduler: str | None = None, progress: bool = True, video: bool = True
+                ) -> dict[str, Any]:
+    """Run the design problem `spec` (file or bundled name); writes OUT (default out/design_<name>) and
+    returns the JSON summary."""
+    from icsi_pipette.errors import PipetteError
+
+    if workers < 1:
+        raise PipetteError(f"--workers {workers}: must be >= 1")
+    if scheduler is not None and workers > 1:
+        raise PipetteError("--workers and --scheduler: give one (the Dask cluster has its own workers)")
+    prob = problems.load(spec)
+    out = pathlib.Path(out_dir or f"out/design_{prob.name}")
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    opt = prob.settings(quick)
+    n = len(prob.variables)
+    per = (opt.popsize * n * (opt.maxiter + 1)) if opt.method == "differential_evolution" else \
+        opt.popsize * n + opt.restarts * opt.maxiter * n
+    bar = optimise.progress_bar(per * len(prob.scenarios) + len(prob.references), prob.name, progress)
+    ev = optimise.Evaluator(prob, out, quick=quick, workers=workers, scheduler=scheduler, bar=bar)
+    results = []
+    try:
+        refs = optimise.references(ev)
+        for sc in prob.scenarios:
+            results.append(optimise.optimise(ev, sc, refs))
+    finally:
+        ev.close()
+        bar.close()
+    t_opt = time.perf_counter() - t_start
+
+    keys = [v.key for v in prob.variables]
+    rows = list(ev.seen.values())
+    cols = ["index", "key", *keys, "status", "shear_force_n", "peak_deflection_m", "residual_rms_m", "peak_tip_m",
+            "stroke_duration_s", "stroke_centroid_s", "solver", "wall_s", *[f"objective_{s.name}" for s in prob.scenarios]]
+    table = [{**r, **{f"objective_{s.name}": optimise.objective(s, r, refs) for s in prob.scenarios}} for r in rows]
+    journal.write_csv(out / f"{prob.name}.csv", cols, table)
+
+    summary: dict[str, Any] = {
+        "problem": prob.name, "description": prob.description, "source": prob.source, "quick": quick,
+        "base_case": prob.base, "optimizer": {**prob.settings(quick).__dict__}, "variables": [
+            {"key": v.key, **({"choices": list(v.choices)} if v.choices else {"bounds": [v.lower, v.upper]})}
+            for v in prob.variables],
+        "constraints": optimise.constraint_table(prob),
+        "references": {f: _metrics(r) for f, r in refs.items()},
+        "evaluated": len(rows), "computed": ev.computed, "reused": ev.reused, "journal": str(ev.path),
+        "csv": str(out / f"{prob.name}.csv"), "optimise_wall_s": round(t_opt, 2), "scenarios": {}}
+    design_plots.history(out / "history.png", {r.scenario.name: r.history for r in results},
+                         penalty=optimise.PENALTY)
+    t_mj = time.perf_counter()
+    for r in results:
+        sc = r.scenario
+        values = {k: r.best[k] for k in keys}
+        first = next(iter(refs.values()))  # floors: 1e-3 of the first reference's value (docs/DESIGN.md)
+        check = optimise.mujoco_check(prob, values, quick, floors={k: 1e-3 * abs(v) for k, v in _metrics(first).items()
+                                                                   if v is not None})
+        traces = check.pop("traces")
+        base_tr = {f: _reference_trace(prob, f, quick) for f in ("mercury", "empty")}
+        curves = [{"label": f"{f} (paper's pipette, unshaped)", **base_tr[f], "style": "--" if f == "empty" else ":",
+                   "lw": 1.0} for f in base_tr]
+        curves += [{"label": "optimum, fast solver", "t_ms": traces["t_ms"], "w_um": traces["fast_um"], "lw": 1.6},
+                   {"label": f"optimum, MuJoCo ({check['mujoco_method'].split(' ')[0]})", "t_ms": traces["t_ms"],
+                    "w_um": traces["mujoco_um"], "style": "-.", "lw": 1.0}]
+        design_plots.tip_traces(out / f"{sc.name}_trace.png", curves, title=f"{prob.name} / {sc.name}: {_label(values)}")
+        targets = optimise.target_values(sc, refs)
+        summary["scenarios"][sc.name] = {
+            "description": sc.description, "objectives": [optimise.objectives_text(o) for o in sc.objectives],
+            "targets": targets, "optimum": values, "objective": r.best_objective, "evaluations": r.evaluations,
+            "optimizer_message": r.message, "fast": check["fast"], "mujoco": check["mujoco"],
+            "fast_method": check["fast_method"], "mujoco_method": check["mujoco_method"],
+            "relative_difference": check["relative_difference"],
+            "objective_metrics_agree_2pct": all(abs(check["relative_difference"][optimise.METRIC_COLUMNS[o.metric]]) <= 0.02
+                                                 for o in sc.objectives),
+            "stroke": {"duration_s": r.best.get("stroke_duration_s"), "centroid_delay_s": r.best.get("stroke_centroid_s"),
+                       "shaper_times_s": r.best.get("shaper_times_s"), "shaper_amplitudes": r.best.get("shaper_amplitudes")},
+            "versus_references": {f: {m: (check["fast"][m] / ref[m] if ref.get(m) else None)
+                                      for m in ("shear_force_n", "peak_deflection_m", "residual_rms_m")}
+                                  for f, ref in refs.items()},
+            "trace_png": str(out / f"{sc.name}_trace.png")}
+    summary["mujoco_wall_s"] = round(time.perf_counter() - t_mj, 2)
+    if video and results:
+        summary["video"] = _video(prob, results[-1], keys, out, quick)
+    summary["wall_s"] = round(time.perf_counter() - t_start, 2)
+    write_json(out / f"{prob.name}.json", summary)
+    return summary
+
+
+def _metrics(row: dict) -> dict:
+    return {k: row.get(k) for k in ("shear_force_n", "peak_deflection_m", "residual_rms_m", "peak_tip_m")}
+
+
+def _label(values: dict) -> str:
+    parts = []
+    for k, v in values.items():
+        short = k.split(".")[-1]
+        parts.append(f"{short} {v * 1e6:.3g} um" if isinstance(v, float) and k.startswith("pipette.") else
+                     f"{short} {v:.3g}" if isinstance(v, float) else f"{short} {v}")
+    return ", ".join(parts)
+
+
+def _reference_trace(prob, fill: str, quick: bool) -> dict:
+    import numpy as np
+
+    from icsi_pipette.models import units
+
+    d = optimise.build(prob, {"fill.material": fill, "drive.shaper": "none"}, quick)
+    t, w, _, _ = optimise.response(d)
+    return {"t_ms": (np.asarray(units.seconds(d.case, t)) * 1e3).tolist(),
+            "w_um": (np.asarray(units.metres(d.case, w)) * 1e6).tolist()}
+
+
+def _video(prob, result, keys: list[str], out: pathlib.Path, quick: bool) -> dict:
+    """Mercury (the base pipette) above the scenario's optimum, 320x180, a few periods; a note instead
+    when there is no GL back-end. The video plays the paper's (unshaped) drive on both: the prescribed
+    base of `pipette render`."""
+    try:
+        from icsi_pipette.renders import backend, video
+
+        settings = video.Settings(width=320, height=180, fps=20.0)
+        settings.check(out / "x.mp4")
+        if not backend.select(settings.backend):
+            return {"skipped": "MuJoCo already runs on another GL back-end in this process"}
+        merc = optimise.build(prob, {"fill.material": "mercury", "drive.shaper": "none"}, quick).case
+        best = optimise.build(prob, {k: result.best[k] for k in keys}, quick).case
+        periods = 2.0 if quick else 4.0
+        cases = [merc.replace(periods=periods, name="mercury"),
+                 best.replace(periods=periods, name=f"{prob.name}_{result.scenario.name}")]
+        facts: dict = {}
+        frames = video.side_by_side(cases, settings, facts)
+        path = out / f"mercury_vs_{result.scenario.name}.mp4"
+        video.write_video(path, frames, fps=settings.fps)
+        return {"path": str(path), "frames": int(len(frames)), "size": [int(frames.shape[2]), int(frames.shape[1])],
+                "note": "both panels on the paper's unshaped drive (prescribed base)"}
+    except Exception as e:  # no GL back-end, no ffmpeg...: the design results stand without the video
+        return {"skipped": f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"}
