@@ -46,8 +46,8 @@ def compare(reference: Trace, other: Trace) -> dict[str, float]:
 # theta; Bisshopp & Drucker, Q. Appl. Math. 3, 272 (1945)) departs from the linear tip deflection
 # P L^3 / 3 EI by 1.0 % at a tip deflection of 0.1 L (tip slope 0.15 rad), 2.3 % at 0.15 L, 4 % at 0.2 L
 # (growing as amplitude^2; tests/test_physics_edges.py integrates it). Dynamic runs accumulate the
-# difference as phase: ~2.5 x slope^2 measured over 6 periods (fig4_mercury 0.74 % at 0.055 rad,
-# fig3_mercury 2.9 % at 0.105 rad; docs/MUJOCO.md 6.3), which GEOMETRIC_NOTE reports without a warning.
+# difference as phase, ~GEOMETRIC_GAIN x slope^2 over 6 periods (docs/MUJOCO.md 6.3), which compare
+# reports above GEOMETRIC_NOTE without a warning.
 DEFLECTION_LIMIT = 0.1  # max |w - b| / L
 SLOPE_LIMIT = 0.15  # max |w'| [rad]
 GEOMETRIC_GAIN = 2.5  # measured dynamic geometric-vs-linear difference / slope_eff^2 (see above)
@@ -62,10 +62,8 @@ def linear_validity(case) -> dict | None:
     cases it does not judge (3D, holder-driven). A follower load near its critical load zeta_c makes
     the response sensitive to the small stiffness changes large rotations bring (a divergence softens
     the column, omega_1 -> 0; at flutter two modes merge): the slope is judged as slope_effective =
-    slope / (1 - zeta / zeta_c)^(1/4), an empirical factor (MuJoCo geometric vs linear kinematics,
-    N = 16: pinned, lam = 1: 0.4 / 72 / 73 % at 0.5 / 0.9 / 0.99 of 20.19, estimates 2.5 slope_eff^2 =
-    1.4 / 37 / 87 %; Beck's column, lam = 1: 0.76 / 4.9 / 49 % at 0.5 / 0.9 / 0.99 of 20.05, lam = 6:
-    14 % at 0.99)."""
+    slope / (1 - zeta / zeta_c)^(1/4), an empirical factor fitted to MuJoCo's geometric-vs-linear
+    differences near Beck's and the pinned column's loads (docs/MUJOCO.md section 6.6)."""
 
     from icsi_pipette.compare import analytic, eigen, numeric
     from icsi_pipette.models import units

@@ -33,8 +33,8 @@ from icsi_pipette.errors import CaseError, PipetteError, SimulationError
 from icsi_pipette.models.params import Case
 from icsi_pipette.results import Trace
 
-# default resolution: fig5 nonlinear tip traces within 0.8e-4 (empty) and 1.5e-4 (mercury) of the
-# peak against 10 x degree 16 at 8 substeps, ~5 s per 3001-sample trace (docs/variants/drag.md)
+# default resolution: converged against a finer one (10 x degree 16 at 8 substeps) to about 1e-4 of the
+# peak on the fig5 cases (docs/variants/drag.md, verification)
 DEFAULT_ELEMENTS = 6
 DEFAULT_DEGREE = 16
 DEFAULT_SUBSTEPS = 3  # ETDRK4 steps per output interval

@@ -48,7 +48,9 @@ from icsi_pipette.errors import CaseError, PipetteError, SimulationError
 from icsi_pipette.models.params import Case, Groups, Profile, planar_only
 from icsi_pipette.results import Mode, Trace
 
-DEFAULT_ELEMENTS = 6  # with DEFAULT_DEGREE: fig4_mercury tip trace within ~1.2e-5 of the peak (docs/NUMERIC.md)
+# default resolution: 6 elements of degree 36 resolve the paper's cases far inside the analytic agreement the
+# tests assert (its convergence: docs/NUMERIC.md, bench/RESULTS.md section 2)
+DEFAULT_ELEMENTS = 6
 DEFAULT_DEGREE = 36
 FORCING_DEGREE = 7  # forcing polynomial per sub-step (general integrator)
 SUBSTEPS = 1

@@ -75,7 +75,8 @@ LINEAR_SCALE = 1e-2  # "linear" kinematics: displacements x 0.01, the chain's no
 def units(case: Case, *, linear: bool = False) -> ModelUnits:
     """The case's model units. linear=True shrinks the model displacement per unit w* by
     LINEAR_SCALE, so the geometrically exact chain reproduces the linear PDE (the contract): at the
-    true a0/L the chain's large-rotation effects are ~0.7 % over 6 undamped periods (docs/MUJOCO.md)."""
+    true a0/L the chain's large-rotation effects are the physics the linear PDE leaves out (docs/MUJOCO.md
+    section 6.3 measures them)."""
     u = _units(case)
     return dataclasses.replace(u, amplitude=u.amplitude * LINEAR_SCALE) if linear else u
 

@@ -17,7 +17,7 @@ m h^2/12: the in-engine drag stays exactly c x mass) and solves for the N hinge 
 - the N - m (- 1) directions these equations leave free fit the matched modes' tip participations
   (least squares on the constraint manifold, weights `fit_weight`: the larger of the ringing after
   the impulsive start and the forced response at the drive): without it the solution drifts with dt
-  (fig6_empty at N = 16: 0.13 % at the automatic dt, 1.04 % at dt/4; docs/CALIBRATION.md),
+  (docs/CALIBRATION.md measures how much),
 
 where "the beam's" frequencies are pre-warped for MuJoCo's semi-implicit Euler at the given dt: with
 the explicit, mass-proportional drag kappa_m the discrete modal map has the characteristic polynomial
@@ -52,12 +52,12 @@ from icsi_pipette.sim.euler import euler_drag, prewarp, stable_timestep
 METHODS = ("spectrum", "plain")
 FITS = ("participation", "minimum_norm")  # how calibrate fixes the stiffness directions the constraints leave free
 MATCH_FRACTION = {"free": 0.75, "spring": 0.7, "pinned": 0.7}  # m = floor(f N) matched: measured optimum (docs/CALIBRATION.md)
-# Stiff tip spring: N >= 16 (phi / 400)^0.4, rounded up to a multiple of 4, at most 64 (e_max <= 2 % on
-# the replica for phi 400 to 1e4; the m-mode floor itself is 7.8 % / 19 % at m = 11, phi 2750 / 7244)
+# Stiff tip spring: N >= 16 (phi / 400)^0.4, rounded up to a multiple of 4, at most 64: the fit that keeps
+# e_max within the 2 % contract for phi 400 to 1e4 (docs/CALIBRATION.md, stiff springs)
 STIFF_SPRING = {"phi": 400.0, "segments": 16, "power": 0.4, "step": 4, "max": 64}
 # profiled section: m = min(floor(0.5 N), 16) matched. Its drag (c per length) is not proportional to its
-# mass, so the modal drag depends on the mode shapes, which matching many high modes distorts: measured on
-# fig5_mercury with L_f/L = 0.5, e_max 0.26 % (N 32, m 16) vs 1.9 % (m 24); N 48: 0.35 % (m 16) vs 1.0 % (m 24)
+# mass, so the modal drag depends on the mode shapes, which matching many high modes distorts (the
+# measured choice: docs/variants/profile.md)
 PROFILE_MATCH_FRACTION = 0.5
 PROFILE_MATCH_MAX = 16
 # constraint error (relative frequency) below which a Newton iteration that stops halving has reached

@@ -37,8 +37,8 @@ PROFILE_SEGMENTS = {"default": 32, "high": 64}  # profiled section: integrated (
 # "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
 KINEMATICS = {"default": "geometric", "high": "linear"}
 STABILITY_MARGIN = 0.75  # automatic dt = margin * (stable limit of semi-implicit Euler)
-# automatic dt also keeps kappa dt <= DRAG_STEP: the explicit drag's error grows ~ (kappa dt)^2..3 (fig7b,
-# empty tip, c = 1: e_max 6.8 % at kappa dt 0.26, 1.6 % at 0.1, 0.72 % at 0.07, 0.24 % at 0.05; docs/MUJOCO.md)
+# automatic dt also keeps kappa dt <= DRAG_STEP: the explicit drag's error grows ~ (kappa dt)^2..3, and
+# 0.07 keeps the heaviest Fig. 7 damping within the 2 % contract (docs/MUJOCO.md, the drag-step rule)
 DRAG_STEP = 0.07
 
 
@@ -129,8 +129,8 @@ def _auto_segments(case: Case) -> int:
         return PROFILE_SEGMENTS[case.mujoco.fidelity]
     n = max(SEGMENTS[case.mujoco.fidelity], calibration.stiff_spring_segments(case.groups), bandwidth_segments(case))
     # where the output interval, not stability, sets dt (long or heavy tips: slow modes), more
-    # segments cost no extra steps: take them, up to the high fidelity's N (fig7c, mercury,
-    # L = 2.4 mm: e_max 2.80 % at N 16, 1.63 % at 20, 1.14 % at 24; docs/MUJOCO.md section 6)
+    # segments cost no extra steps: take them, up to the high fidelity's N (long mercury tips of
+    # fig7c need them: docs/MUJOCO.md section 6)
     out = output_interval(case)
     while (case.mujoco.timestep_star is None and n + FREE_SEGMENTS_STEP <= SEGMENTS["high"]
            and timestep_for(case, n + FREE_SEGMENTS_STEP) >= out * (1 - 1e-12)):

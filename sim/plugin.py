@@ -1,7 +1,7 @@
 """The compiled drag: models/drag_plugin.c built once per machine and loaded into this process.
 
-MuJoCo's inertia-box fluid model computes one body Jacobian per segment (O(N^2) per step: 30-40 %
-of a step of the pipette chain). The pipette's drag is proportional to its mass (segment mass h,
+MuJoCo's inertia-box fluid model computes one body Jacobian per segment (O(N^2) per step; its share
+of a step: bench/RESULTS.md section 8). The pipette's drag is proportional to its mass (segment mass h,
 inertia h^3/12, drag c h and c h^3/12; docs/MUJOCO.md section 3), so it equals kappa times the
 chain's momentum M qvel, which the plugin takes from the factorised mass matrix MuJoCo already has.
 Same force to rounding (tests/test_drag_plugin.py), fewer operations.
