@@ -78,9 +78,12 @@ def _positive_float(text: str) -> float:
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
-    from icsi_pipette.models import casefile
-    for name in casefile.bundled_cases():
-        print(name)
+    from icsi_pipette import api
+
+    cases = api.cases()
+    width = max(map(len, cases))
+    for name, description in cases.items():
+        print(f"{name:<{width}}  {description}")
     return 0
 
 
@@ -378,6 +381,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PipetteError as e:
         print(f"pipette: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `pipette cases | head`: the reader left; no traceback
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

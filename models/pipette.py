@@ -413,8 +413,10 @@ def play_comment(case: Case, design: Design | tuple[Design, Design], *, filename
     plane = "" if isinstance(design, Design) else " of plane 1 (hinge1_i: bending along the membrane direction e)"
     lines = [
         f"icsi-pipette: case {case.name}, a chain of {des.segments} hinged segments; semi-implicit Euler at "
-        f"dt = {des.timestep:.6g} model seconds, the fluid drag as MuJoCo's inertia-box viscosity "
-        "(the calibrated chain is pre-warped for exactly this dt and integrator: keep them).",
+        f"dt = {des.timestep:.6g} model seconds, "
+        + ("no fluid drag (the case's nonlinear drag law is applied in Python by sim/drag.py, not in this file) "
+           if case.drag is not None else "the fluid drag as MuJoCo's inertia-box viscosity ")
+        + "(the calibrated chain is pre-warped for exactly this dt and integrator: keep them).",
         f"Play: python -c \"import mujoco.viewer; mujoco.viewer.launch_from_path('{filename}')\" "
         f"(or python -m mujoco.viewer with the option mjcf={filename}, two leading hyphens).",
         f"Control slider drive: the base (holder) position along y in model lengths, range +-{EXPORT_CONTROL_RANGE:g} a0 "

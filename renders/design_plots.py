@@ -48,7 +48,7 @@ def robustness(path, rows: list[dict], *, keys: tuple[str, ...], labels: dict[st
             sel = sorted((r for r in rows if r["shaper"] == k), key=lambda r: r["frequency_error"])
             ax.plot([100 * r["frequency_error"] for r in sel], [r[key] for r in sel], "o-", ms=3, label=k.upper())
         ax.axhline(1.0, color="0.5", lw=0.8, ls="--", label="unshaped")
-        ax.set_xlabel("design frequency error e [%]  (shaper at f_h (1 + e))")
+        ax.set_xlabel("design error e [%] (shaper for f_h (1 + e))")
         ax.set_ylabel(labels[key])
         ax.set_yscale("log")
         ax.legend(fontsize=7)

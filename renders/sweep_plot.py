@@ -78,7 +78,8 @@ def plot(sweep, rows: list[dict[str, Any]], path: str | pathlib.Path) -> None:
         if spec.logy:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # a one-series sweep has nothing to label
+            ax.legend(fontsize=7)
     axes[-1][0].set_xlabel(f"{spec.x} [{UNITS[spec.x]}]" if spec.x in UNITS else spec.x)
     if categorical:
         axes[-1][0].set_xticks(range(len(x_axis.values)), [str(v) for v in x_axis.values])

@@ -31,6 +31,7 @@ import numpy as np
 
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import shaping, units
+from icsi_pipette.models.materials import FILLS
 from icsi_pipette.models.params import HOLDER_COUPLING, HOLDER_MASS_KG, Case
 from icsi_pipette.models.problem import CONSTRAINTS, Objective, Problem, Scenario
 from icsi_pipette.sim import executors, journal, solvers
@@ -284,9 +285,16 @@ def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> Scenar
                           evaluations=len(history), message=message)
 
 
+def reference_values(fill: str) -> dict:
+    """The design values of a reference fill: its material and its own density (explicit, so a base
+    case with a custom fill density does not carry it over), the unshaped drive."""
+    return {"fill.material": fill, "fill.density": FILLS[fill].density, "drive.shaper": "none",
+            "drive.frequency_error": 0.0}
+
+
 def references(ev: Evaluator) -> dict[str, dict]:
     """The reference fills on the base pipette with the unshaped drive: {fill: row}, first = scale."""
-    designs = [{"fill.material": f, "drive.shaper": "none", "drive.frequency_error": 0.0} for f in ev.problem.references]
+    designs = [reference_values(f) for f in ev.problem.references]
     rows = ev.rows_for(designs)
     bad = [f for f, r in zip(ev.problem.references, rows) if r.get("status") != "ok"]
     if bad:

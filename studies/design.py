@@ -85,7 +85,7 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
         curves += [{"label": "optimum, fast solver", "t_ms": traces["t_ms"], "w_um": traces["fast_um"], "lw": 1.6},
                    {"label": f"optimum, MuJoCo ({check['mujoco_method'].split(' ')[0]})", "t_ms": traces["t_ms"],
                     "w_um": traces["mujoco_um"], "style": "-.", "lw": 1.0}]
-        design_plots.tip_traces(out / f"{sc.name}_trace.png", curves, title=f"{prob.name} / {sc.name}: {_label(values)}")
+        design_plots.tip_traces(out / f"{sc.name}_trace.png", curves, title=f"{prob.name} / {sc.name}\n{_label(values)}")
         targets = optimise.target_values(sc, refs)
         summary["scenarios"][sc.name] = {
             "description": sc.description, "objectives": [optimise.objectives_text(o) for o in sc.objectives],
@@ -100,13 +100,82 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
             "versus_references": {f: {m: (check["fast"][m] / ref[m] if ref.get(m) else None)
                                       for m in ("shear_force_n", "peak_deflection_m", "residual_rms_m")}
                                   for f, ref in refs.items()},
-            "trace_png": str(out / f"{sc.name}_trace.png")}
+            "trace_png": str(out / f"{sc.name}_trace.png"),
+            "robustness": _robustness(prob, values, quick) if values.get("drive.shaper",
+                                                                         dict(prob.drive)["drive.shaper"]) != "none" else None}
     summary["mujoco_wall_s"] = round(time.perf_counter() - t_mj, 2)
     if video and results:
         summary["video"] = _video(prob, results[-1], keys, out, quick)
     summary["wall_s"] = round(time.perf_counter() - t_start, 2)
     write_json(out / f"{prob.name}.json", summary)
+    (out / f"{prob.name}.md").write_text(markdown(summary))
     return summary
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The run's tables (generated; docs/studies/mercury-free.md quotes them)."""
+    um, un = 1e6, 1e6
+
+    def m3(d: dict) -> str:
+        f = d.get("shear_force_n")
+        return (f"{f * un:.3f} uN | " if f is not None else "- | ") + \
+            f"{d['peak_deflection_m'] * um:.3f} um | {d['residual_rms_m'] * um:.3g} um"
+
+    lines = [f"# `pipette design {summary['problem']}`{' --quick' if summary['quick'] else ''}: generated tables", "",
+             f"{summary['evaluated']} designs evaluated ({summary['computed']} computed, {summary['reused']} from the "
+             f"journal); optimisation {summary['optimise_wall_s']} s, MuJoCo checks {summary['mujoco_wall_s']} s, "
+             f"total {summary['wall_s']} s.", "", "## References (base pipette, unshaped drive, fast solver)", "",
+             "| fill | F_s,max | peak deflection (rel. to base) | residual RMS |", "| --- | --- | --- | --- |"]
+    lines += [f"| {f} | {m3(r)} |" for f, r in summary["references"].items()]
+    for name, sc in summary["scenarios"].items():
+        st = sc["stroke"]
+        lines += ["", f"## Scenario {name}: {sc['description']}", "",
+                  f"Objectives: {'; '.join(sc['objectives'])}. Optimum (objective {sc['objective']:.4g}, "
+                  f"{sc['evaluations']} evaluations; {sc['optimizer_message']}):", "",
+                  "| variable | value |", "| --- | --- |"]
+        lines += [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |" for k, v in sc["optimum"].items()]
+        lines += ["", "| | F_s,max | peak deflection (rel. to base) | residual RMS |", "| --- | --- | --- | --- |",
+                  f"| fast ({sc['fast_method']}) | {m3(sc['fast'])} |", f"| MuJoCo ({sc['mujoco_method']}) | {m3(sc['mujoco'])} |"]
+        rd = sc["relative_difference"]
+        lines += ["", "MuJoCo - fast (relative; floor 1e-3 of the first reference): " + ", ".join(
+            f"{k} {v:+.2e}" for k, v in rd.items() if v is not None) +
+            f"; objective metrics within 2 %: {sc['objective_metrics_agree_2pct']}.", "",
+            "Against the references (optimum / reference): " + "; ".join(
+                f"{f}: " + ", ".join(f"{k.rsplit('_', 1)[0]} {v:.3f}" for k, v in r.items() if v is not None)
+                for f, r in sc["versus_references"].items()) + ".", "",
+            f"Stroke: shaper duration {st['duration_s'] * 1e6:.1f} us, axial centroid delay "
+            f"{st['centroid_delay_s'] * 1e6:.1f} us." if st.get("duration_s") is not None else ""]
+        if sc.get("robustness"):
+            base = next(r for r in sc["robustness"] if r["frequency_error"] == 0.0)
+            lines += ["", "Robustness (shaper designed for f_h (1 + e), plant at f_h; fast solver; / e = 0):", "",
+                      "| e | F_s,max | peak deflection (rel. to base) | residual RMS | peak deflection / e = 0 | "
+                      "shaper duration |", "| --- | --- | --- | --- | --- | --- |"]
+            lines += [f"| {round(100 * r['frequency_error']) or 0:+d} % | {m3(r)} | "
+                      f"{r['peak_deflection_m'] / base['peak_deflection_m']:.3f} | {r['duration_s'] * 1e6:.1f} us |"
+                      if r["status"] == "ok" else f"| {round(100 * r['frequency_error']) or 0:+d} % | {r['status']} |"
+                      for r in sc["robustness"]]
+    v = summary.get("video", {})
+    lines += ["", f"Video: {v.get('path') or 'skipped: ' + str(v.get('skipped'))}", ""]
+    return "\n".join(lines)
+
+
+ROBUSTNESS_ERRORS = (-0.2, -0.1, 0.0, 0.1, 0.2)
+
+
+def _robustness(prob, values: dict, quick: bool) -> list[dict]:
+    """A shaped optimum with its shaper designed for f_h (1 + e), plant at f_h (fast solver): metrics per e.
+    The stroke-duration constraint is not applied here (a shaper for a lower f_h is longer: that is the
+    misestimate's cost, reported as duration_s)."""
+    import dataclasses
+
+    prob = dataclasses.replace(prob, constraints=tuple(c for c in prob.constraints if c[0] != "max_stroke_duration"))
+    rows = []
+    for e in ROBUSTNESS_ERRORS:
+        r = optimise.evaluate({"index": 0, "key": "", "problem": prob, "quick": quick,
+                               "values": {**values, "drive.frequency_error": e}})
+        rows.append({"frequency_error": e, "status": r["status"], **_metrics(r),
+                     "duration_s": r.get("stroke_duration_s")})
+    return rows
 
 
 def _metrics(row: dict) -> dict:
@@ -127,7 +196,7 @@ def _reference_trace(prob, fill: str, quick: bool) -> dict:
 
     from icsi_pipette.models import units
 
-    d = optimise.build(prob, {"fill.material": fill, "drive.shaper": "none"}, quick)
+    d = optimise.build(prob, optimise.reference_values(fill), quick)
     t, w, _, _ = optimise.response(d)
     return {"t_ms": (np.asarray(units.seconds(d.case, t)) * 1e3).tolist(),
             "w_um": (np.asarray(units.metres(d.case, w)) * 1e6).tolist()}
@@ -144,7 +213,7 @@ def _video(prob, result, keys: list[str], out: pathlib.Path, quick: bool) -> dic
         settings.check(out / "x.mp4")
         if not backend.select(settings.backend):
             return {"skipped": "MuJoCo already runs on another GL back-end in this process"}
-        merc = optimise.build(prob, {"fill.material": "mercury", "drive.shaper": "none"}, quick).case
+        merc = optimise.build(prob, optimise.reference_values("mercury"), quick).case
         best = optimise.build(prob, {k: result.best[k] for k in keys}, quick).case
         periods = 2.0 if quick else 4.0
         cases = [merc.replace(periods=periods, name="mercury"),

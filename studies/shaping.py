@@ -89,4 +89,32 @@ def run(out_dir: str | pathlib.Path, *, quick: bool = False, progress: bool | No
                                                                                      "predicted_residual")}
                    for r in res["rows"] if r["shaper"] != "none" and r["frequency_error"] == 0.0}
         summary["cases"][name] = {**res, "nominal": nominal, "figure": str(png)}
+    (out / "shaping.md").write_text(markdown(summary))
     return summary
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The study's tables (generated; docs/studies/mercury-free.md quotes them)."""
+    lines = ["# Shaper study: generated tables (`pipette study shaping`)", ""]
+    for name, c in summary["cases"].items():
+        h, u = c["holder"], c["unshaped"]
+        lines += [f"## {name}", "",
+                  f"Holder {h['frequency_hz']:.0f} Hz, zeta = {h['damping_ratio']:.4f}, M_h = {h['mass_kg']:g} kg, "
+                  f"pulse {h['pulse']}. Unshaped: peak |w - b| = {u['peak_relative_m'] * 1e6:.3f} um, residual RMS "
+                  f"= {u['residual_rms_m'] * 1e6:.3f} um" + (f", F_s,max = {u['shear_force_n'] * 1e6:.3f} uN"
+                                                            if "shear_force_n" in u else "") + ".", "",
+                  "| shaper | e | V predicted | shoulder RMS ratio | peak deflection (rel. to base) ratio | residual RMS ratio |"
+                  + (" F_s,max ratio |" if "shear_force_n" in u else "") + " duration [us] | centroid delay [us] |",
+                  "| --- " * (8 + ("shear_force_n" in u)) + "|"]
+        for r in c["rows"]:
+            if r["shaper"] == "none":
+                continue
+            cells = [r["shaper"].upper(), f"{round(100 * r['frequency_error']) or 0:+d} %", f"{r['predicted_residual']:.4f}",
+                     f"{r['shoulder_residual_rms_m_ratio']:.4f}", f"{r['peak_relative_m_ratio']:.3f}",
+                     f"{r['residual_rms_m_ratio']:.4f}"]
+            if "shear_force_n" in u:
+                cells.append(f"{r['shear_force_n_ratio']:.3f}")
+            cells += [f"{r['duration_us']:.1f}", f"{r['centroid_delay_us']:.1f}"]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
