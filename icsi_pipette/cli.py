@@ -153,7 +153,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     sweeps = [sweep.load(name) for name in args.sweep]  # all validated before any point runs
     results = sweep.run_many(sweeps, out_dirs=[args.out or f"out/{sw.name}" for sw in sweeps], workers=args.workers,
-                             scheduler=args.scheduler, retry_failed=args.retry_failed, progress=not args.quiet,
+                             scheduler=args.scheduler, retry_failed=args.retry_failed, progress=False if args.quiet else None,
                              plot=sweep_plot.plot)
     summaries = [r.summary() for r in results]
     print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
@@ -375,7 +375,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import logging
+
     args = build_parser().parse_args(argv)
+    # dm_control logs MuJoCo's instability warnings through absl; sim/rollout.py turns each into a
+    # one-line SimulationError with its cause, so the log line would only repeat it
+    logging.getLogger("absl").setLevel(logging.ERROR)
     try:
         return args.func(args)
     except PipetteError as e:

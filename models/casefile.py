@@ -2,7 +2,10 @@
 
 A case is given either physically ([pipette], [fill], [medium], [membrane], [excitation]) or
 directly by the paper's dimensionless groups ([scaled]); every malformed or out-of-range field is
-one CaseError line naming it and the accepted range. The objects themselves are models/params.py's.
+one CaseError line naming it and the accepted range. A physical value outside models/plausible.py's
+plausible range for an ICSI micropipette (almost always a unit mistake: mm as m, GPa as Pa, g/cm^3 as
+kg/m^3, kHz as Hz) is refused the same way, naming the range and the SI unit, unless the case says
+`[case] check_ranges = false`. The objects themselves are models/params.py's.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@
                             in [-1, 1] adds a lateral force on the holder of  action x k_h a0
                             (k_h = Holder.stiffness_star = M_h ((2 pi f_h)^2 + eps_h^2), the holder
                             spring's force at one a0 of displacement; `PipetteTask.force_unit`). The
-                            case's [holder]/[pulse] tables, or sim/holder.with_holder's defaults.
+                            case's [holder]/[pulse] tables, or an empty table's documented defaults (docs/HOLDER.md).
 
 Time: one control step is the case's output interval (sim/chain_design.output_interval, in t*), i.e.
 `n_sub_steps` = output interval / dt MuJoCo steps, each with its own feed-forward or pulse control
@@ -59,8 +59,8 @@ from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import holder, units
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.sim import chain_design, physics, run
-from icsi_pipette.sim import holder as sim_holder
 from icsi_pipette.sim.drag import ChainDrag
+from icsi_pipette.sim.holder import check_supported, with_default_holder
 
 CONTROLS = ("prescribed", "holder")
 OBSERVATION_UNITS = {
@@ -282,8 +282,8 @@ def _prescribed(case: Case, segments: int | None, linear: bool):
 
 def _holder(case: Case, segments: int | None, linear: bool):
     """sim/holder.py's simulate load path: models/holder.build, the inertia-box drag, pulse controls."""
-    c = sim_holder.with_holder(case)  # its own [holder]/[pulse], else the documented defaults
-    sim_holder._require_uniform(c)
+    c = with_default_holder(case)  # its own [holder]/[pulse], else the documented defaults (docs/HOLDER.md)
+    check_supported(c)
     des_p = chain_design.design(c, segments=segments)
     amp = units.units(c, linear=linear).amplitude
     scale = units.LINEAR_SCALE if linear else 1.0

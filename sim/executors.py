@@ -28,16 +28,25 @@ def failed_row(task: dict[str, Any], e: BaseException) -> dict[str, Any]:
     return {"index": task["index"], "key": task["key"], **task["values"], "status": f"failed: worker: {one_line(e)}"}
 
 
-def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
-              function: Function | None = None, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+def process_pool(workers: int):
+    """A spawn process pool for `processes(..., pool=)`: a caller that maps many small batches (the
+    design optimiser's generations) keeps one pool instead of starting one per batch. Shut it down
+    with .shutdown()."""
     import concurrent.futures as cf
     import multiprocessing as mp
+
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+
+
+def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
+              function: Function | None = None, prefix: str = "sweep-point", pool=None) -> Iterator[dict[str, Any]]:
+    import concurrent.futures as cf
 
     # spawn: no forked copy of a parent's MuJoCo/GL or BLAS thread state; one BLAS thread per
     # worker (set before the children import numpy), since the workers already fill the cores.
     saved = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: "1" for k in _THREAD_VARS})
-    ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    ex = pool or process_pool(workers)
     try:
         try:
             futures = {ex.submit(function or evaluate, t): t for t in tasks}
@@ -50,7 +59,8 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, 
             except Exception as e:  # the worker died (BrokenProcessPool, unpicklable result...)
                 yield failed_row(futures[f], e)
     finally:
-        ex.shutdown(wait=True, cancel_futures=True)
+        if pool is None:
+            ex.shutdown(wait=True, cancel_futures=True)
 
 
 # the BLAS/OpenMP thread-count variables: one thread per worker process (rows must not depend on the executor)

@@ -58,7 +58,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     planar_only(case, "holder")
     t_wall = time.perf_counter()
     case = with_default_holder(case)
-    _require_uniform(case)
+    check_supported(case)
     linear, stations = run.kinematics_linear(case, linear), run.check_stations(stations)
     des_p = chain_design.design(case, segments=segments)
     amp = units.units(case, linear=linear).amplitude
@@ -243,7 +243,7 @@ def pulse_study(case: Case, widths: Sequence[float], *, shapes: Sequence[str] = 
     return rows
 
 
-def _require_uniform(case: Case) -> None:
+def check_supported(case: Case) -> None:
     """The holder coupling assumes mass-proportional linear drag on uniform segments: refuse a profiled
     section and the nonlinear drag (as models/casefile.py refuses [holder] with it)."""
     if case.profile is not None:
@@ -258,7 +258,7 @@ def apparent_mass(case: Case, s: complex, *, segments: int | None = None) -> com
     """The pipette's apparent mass at the clamp, m_app(s) = m - sigma b^T (K + sigma M)^{-1} b, from the
     linearised chain (models/chain.py chain_matrices), sigma = s^2 + kappa s (the drag is mass-proportional on
     absolute velocity); b = d(lateral momentum)/d(hinge rates). Model units (rhoA L = 1)."""
-    _require_uniform(case)
+    check_supported(case)
     des = chain_design.design(case, segments=segments)
     cal, g = des.calibration, case.groups
     mass, stiff, _ = chain_matrices(cal, g)

@@ -196,13 +196,22 @@ class Evaluator:
         self.computed = self.reused = 0
         self.seen: dict[str, dict] = {}  # this run's designs, in first-seen order
         self.fd = journal.open_journal(self.path)
-        self.executor = (executors.dask_cluster if scheduler else executors.processes if workers > 1
-                         else executors.serial)
+        self.pool = None
+        if scheduler:
+            self.executor = executors.dask_cluster
+        elif workers > 1:  # one pool for the whole run (a generation is a small batch)
+            self.pool = executors.process_pool(workers)
+            self.executor = functools.partial(executors.processes, pool=self.pool)
+        else:
+            self.executor = executors.serial
 
     def close(self) -> None:
         if self.fd >= 0:
             os.close(self.fd)
             self.fd = -1
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
 
     def decode(self, x) -> dict:
         return {v.key: v.decode(xi) for v, xi in zip(self.problem.variables, x)}
@@ -279,7 +288,7 @@ def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> Scenar
         starts = sample[np.argsort(f0)[: opt.restarts]]
         for x0 in starts:
             minimize(lambda x: mapper(None, [x])[0], x0, method="Nelder-Mead", bounds=bounds,
-                     options={"maxiter": opt.maxiter * len(bounds), "xatol": opt.tol, "fatol": opt.tol})
+                     options={"maxiter": 10 * opt.maxiter * len(bounds), "xatol": opt.tol, "fatol": opt.tol})
         message = f"Nelder-Mead from the best {len(starts)} of {len(sample)} Latin-hypercube points"
     return ScenarioResult(scenario=scenario, best=best[1], best_objective=best[0], history=history,
                           evaluations=len(history), message=message)

@@ -63,11 +63,12 @@ class Result:
 
 
 def run(sweep: Sweep, *, out_dir: str | os.PathLike, workers: int = 1, scheduler: str | None = None,
-        progress: bool = True, retry_failed: bool = False, plot: Plotter | None = None) -> Result:
+        progress: bool | None = None, retry_failed: bool = False, plot: Plotter | None = None) -> Result:
     """Run every point not yet in the journal; write `<name>.csv` and `<name>.png` atomically.
 
     workers > 1: a process pool on this machine; scheduler: a Dask scheduler address
     (tcp://host:port). On an interrupt the finished rows are kept (journal and a partial CSV).
+    progress: a bar over the points (None: on a terminal only; icsi_pipette/progress.py).
     """
     return run_many([sweep], out_dirs=[out_dir], workers=workers, scheduler=scheduler, progress=progress,
                     retry_failed=retry_failed, plot=plot)[0]
@@ -129,7 +130,7 @@ def _finish(job: _Job, plot: Plotter | None, wall_s: float, executor: str) -> Re
 
 
 def run_many(sweeps: Sequence[Sweep], *, out_dirs: Sequence[str | os.PathLike], workers: int = 1,
-             scheduler: str | None = None, progress: bool = True, retry_failed: bool = False,
+             scheduler: str | None = None, progress: bool | None = None, retry_failed: bool = False,
              plot: Plotter | None = None) -> list[Result]:
     """Run several sweeps on one executor (one pool for all their points); one Result per sweep.
 
@@ -162,9 +163,11 @@ def run_many(sweeps: Sequence[Sweep], *, out_dirs: Sequence[str | os.PathLike], 
                       else (serial, "serial"))
     from tqdm import tqdm
 
+    from icsi_pipette import progress as progress_bar
+
     label = jobs[0].sweep.name if len(jobs) == 1 else f"{len(jobs)} sweeps"
     bar = tqdm(total=sum(len(j.sweep.points) for j in jobs), initial=sum(len(j.rows) for j in jobs), desc=label,
-               unit="pt", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+               unit="pt", file=sys.stderr, disable=not progress_bar.enabled(progress), dynamic_ncols=True)
     try:
         for job in jobs:
             job.fd = open_journal(job.journal)

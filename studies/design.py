@@ -186,7 +186,7 @@ def _label(values: dict) -> str:
     parts = []
     for k, v in values.items():
         short = k.split(".")[-1]
-        parts.append(f"{short} {v * 1e6:.3g} um" if isinstance(v, float) and k.startswith("pipette.") else
+        parts.append(f"{short} {v * 1e6:.4g} um" if isinstance(v, float) and k.startswith("pipette.") else
                      f"{short} {v:.3g}" if isinstance(v, float) else f"{short} {v}")
     return ", ".join(parts)
 

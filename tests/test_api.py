@@ -15,9 +15,10 @@ from icsi_pipette.io import read_csv
 
 
 def test_importing_the_package_loads_no_solver():
-    code = "import sys, icsi_pipette as ip; ip.load_case('fig5_mercury'); print('mujoco' in sys.modules)"
+    code = ("import sys, icsi_pipette as ip; print('numpy' in sys.modules); ip.load_case('fig5_mercury'); "
+            "from icsi_pipette.compare import analytic; print(callable(ip.compare), 'mujoco' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.split() == ["False", "True", "False"]  # BLAS threads can still be set after the import
 
 
 def test_cases_are_the_bundled_files_with_their_descriptions():

@@ -73,7 +73,8 @@ def peak_deflection(tmp_path, c: float) -> float:
 def test_known_optimum_matches_root_finding_and_resume_recomputes_nothing(tmp_path):
     from icsi_pipette.studies import design
 
-    target = peak_deflection(tmp_path if (tmp_path / "small.toml").exists() else write(tmp_path).parent, 0.0173)
+    write(tmp_path)
+    target = peak_deflection(tmp_path, 0.0173)
     path = write(tmp_path, target=target)
     root = brentq(lambda c: peak_deflection(tmp_path, c) - target, 0.005, 0.05, xtol=1e-10)
     assert root == pytest.approx(0.0173, rel=1e-6)
@@ -169,5 +170,20 @@ def test_cli_design_quick_on_the_small_problem(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["scenarios"]["main"]["objective"] < math.inf and (tmp_path / "o" / "history.png").is_file()
     assert (tmp_path / "o" / "main_trace.png").is_file()
+    # the same designs on a process pool (sim/executors.py, one pool for the run): the same optimum
+    assert cli.main(["design", str(path), "--out", str(tmp_path / "p"), "--no-video", "--workers", "2"]) == 0
+    par = json.loads(capsys.readouterr().out)
+    assert par["computed"] == out["computed"] and par["scenarios"]["main"]["optimum"] == out["scenarios"]["main"]["optimum"]
     assert cli.main(["design", str(tmp_path / "missing.toml")]) == 2
     assert "no such design problem" in capsys.readouterr().err
+
+
+def test_nelder_mead_with_restarts_finds_the_known_optimum(tmp_path):
+    from icsi_pipette.studies import design
+
+    write(tmp_path)
+    target = peak_deflection(tmp_path, 0.0173)
+    path = write(tmp_path, problem=PROBLEM.replace("[optimizer]", "[optimizer]\nmethod = 'nelder_mead'\nrestarts = 2")
+                 .replace("tol = 0", "tol = 1e-9"), target=target)
+    s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
+    assert s["scenarios"]["main"]["optimum"]["medium.damping"] == pytest.approx(0.0173, rel=1e-6)

@@ -26,7 +26,7 @@ from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
 from icsi_pipette.sim import chain_design, environment, run
-from icsi_pipette.sim import holder as sim_holder
+from icsi_pipette.sim import holder
 
 SHORT = {"output.periods": 0.5, "output.samples": 51}
 
@@ -100,9 +100,9 @@ def test_null_action_rollout_reproduces_run_trace(name):
 
 
 def test_holder_null_action_reproduces_holder_trace():
-    c = _short("fig5_empty")  # no [holder]: sim/holder.with_holder's defaults (M_h = 1e4, f_h = f0, impulse)
+    c = _short("fig5_empty")  # no [holder]: an empty table's documented defaults in both (docs/HOLDER.md)
     steps = _episode(environment.environment(c, control="holder"), np.zeros(1))
-    tr = sim_holder.trace(sim_holder.with_holder(c))
+    tr = holder.trace(c)
     peak = np.abs(tr.w_star).max()
     assert np.abs(_series(steps, "tip_deflection") - tr.w_star).max() <= 1e-9 * peak
     np.testing.assert_array_equal(_series(steps, "base_position"), tr.base_star)
