@@ -16,6 +16,11 @@ from typing import Any
 # below stays the API's function (importing the subpackage later would overwrite it); its modules
 # import as icsi_pipette.compare.analytic and so on
 import icsi_pipette.compare  # noqa: F401  # isort: skip
+import icsi_pipette.renders.backend  # isort: skip
+
+# off-screen rendering by default: EGL where its library is present and nothing chose a GL back-end
+# yet (MUJOCO_GL unset, MuJoCo not imported, no display), decided before anything loads MuJoCo
+icsi_pipette.renders.backend.prefer()
 
 __version__ = "0.2.0"
 __all__ = ["Case", "CaseError", "Comparison", "Groups", "Mode", "PipetteError", "SimulationError", "Trace",

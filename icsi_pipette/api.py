@@ -20,9 +20,6 @@ from icsi_pipette.models.params import FIDELITIES, Case, Groups
 from icsi_pipette.renders import backend
 from icsi_pipette.results import Comparison, Mode, Trace
 
-# off-screen rendering by default (EGL where its library is present), chosen before anything loads MuJoCo
-backend.prefer()
-
 __all__ = ["Case", "CaseError", "Comparison", "Groups", "Mode", "PipetteError", "SimulationError", "Trace",
            "cases", "compare", "environment", "export_mjcf", "groups", "load_case", "modes", "render", "sweep",
            "trace", "write_video"]

@@ -30,7 +30,12 @@ METRICS = {
     "residual_rms": "RMS of w(1, t) over the last residual_periods of the window [m]: the ringing after the pulse",
 }
 GOALS = ("minimize", "maximize", "match")
-DRIVE_KEYS = ("drive.shaper", "drive.frequency_error", "drive.tolerance")
+# a custom pulse train (drive.shaper = "custom"): impulse i = 1..3 after the first (at 0) at drive.train.t<i> [s]
+# with weight drive.train.a<i> relative to the first's 1; amplitudes (1, a1, ..) / (1 + a1 + ..) (models/shaping.py)
+TRAIN_KEYS = tuple(f"drive.train.{x}{i}" for i in range(1, shaping.MAX_IMPULSES) for x in "ta")
+TRAIN_MAX_WEIGHT = 100.0
+DRIVE_KEYS = ("drive.shaper", "drive.frequency_error", "drive.tolerance", *TRAIN_KEYS)
+FRONT_WEIGHTS = (2, 50)  # accepted number of weights of a front's weighted-sum sweep
 # holder keys a variable may set (SI): the fast solver maps them onto the prescribed base (sim/optimise.py)
 HOLDER_KEYS = ("holder.frequency", "holder.decay_rate", "holder.mass", "holder.coupling")
 METHODS = ("differential_evolution", "nelder_mead")
@@ -91,6 +96,7 @@ class Scenario:
     name: str
     description: str
     objectives: tuple[Objective, ...]
+    front: bool = False  # the Pareto front of its two objectives (a weighted-sum sweep), not one optimum
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,6 +108,8 @@ class Optimizer:
     tol: float = 1e-3
     restarts: int = 4  # nelder_mead: starts from the best of a Latin-hypercube sample
     samples: int | None = None  # output.samples override (the fast solver's grid)
+    front_weights: int = 8  # a front scenario: weights w = 0..1 of the sweep (1 - w) f_1 + w f_2
+    front_mujoco: int = 30  # a front scenario: at most this many front points re-simulated in MuJoCo
 
 
 @dataclasses.dataclass(frozen=True)
@@ -187,7 +195,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
         if key not in _TOP:
             raise _fail(where, f"[{key}]", f"unknown table (accepted: {', '.join(_TOP)})")
     pr = _table(where, "problem", data.get("problem", {}),
-                ("name", "description", "base", "changes", "references", "residual_periods"))
+                ("name", "description", "base", "changes", "references", "residual_periods", "front"))
     name = pr.get("name", name)
     if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
         raise _fail(where, "problem.name", f"must be a non-empty word (a file name), got {name!r}")
@@ -216,10 +224,19 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
     resid = _number(where, "problem.residual_periods", pr.get("residual_periods", 2.0), lo=0.0, lo_open=True,
                     hi=case.periods)
 
-    dr = _table(where, "drive", data.get("drive", {}), ("shaper", "frequency_error", "tolerance"))
+    dr = _table(where, "drive", data.get("drive", {}), ("shaper", "frequency_error", "tolerance", "train_times",
+                                                       "train_amplitudes"))
     drive = {"drive.shaper": dr.get("shaper", "none"), "drive.frequency_error": dr.get("frequency_error", 0.0),
              "drive.tolerance": dr.get("tolerance", shaping.EI_TOLERANCE)}
-    _check_drive(where, "drive", drive)
+    window = case.periods / case.physical.frequency  # s: the longest meaningful train time
+    for name, x in (("train_times", "t"), ("train_amplitudes", "a")):
+        if name in dr:
+            vals = dr[name]
+            if not isinstance(vals, list) or not 1 <= len(vals) <= shaping.MAX_IMPULSES - 1:
+                raise _fail(where, f"drive.{name}", f"must be a list of 1 to {shaping.MAX_IMPULSES - 1} numbers "
+                                                    f"(impulses 2.. after the first), got {vals!r}")
+            drive |= {f"drive.train.{x}{i}": v for i, v in enumerate(vals, 1)}
+    _check_drive(where, "drive", drive, window)
 
     raw_vars = data.get("variable", [])
     if not isinstance(raw_vars, list) or not raw_vars:
@@ -231,18 +248,23 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
     dup = next((k for k in keys if keys.count(k) > 1), None)
     if dup:
         raise _fail(where, "variable", f"{dup!r} given twice")
+    _check_train(where, drive, variables)
 
     cons = _table(where, "constraints", data.get("constraints", {}), tuple(CONSTRAINTS))
     constraints = tuple((k, _number(where, f"constraints.{k}", v, lo=0.0, lo_open=True)) for k, v in cons.items())
 
     if "objective" in data and "scenario" in data:
         raise _fail(where, "[[objective]]", "give [[objective]] (one scenario) or [[scenario]] tables, not both")
-    raw_sc = data.get("scenario") or [{"name": "main", "objective": data.get("objective")}]
+    if "front" in pr and "scenario" in data:
+        raise _fail(where, "problem.front", "only with plain [[objective]] tables; with [[scenario]] tables give "
+                                            "front = true in the scenario")
+    raw_sc = data.get("scenario") or [{"name": "main", "objective": data.get("objective"),
+                                       **({"front": pr["front"]} if "front" in pr else {})}]
     if not isinstance(raw_sc, list):
         raise _fail(where, "[[scenario]]", "must be an array of tables")
     scenarios = []
     for i, s in enumerate(raw_sc):
-        s = _table(where, f"scenario[{i}]", s, ("name", "description", "objective"))
+        s = _table(where, f"scenario[{i}]", s, ("name", "description", "objective", "front"))
         objs = s.get("objective")
         if not isinstance(objs, list) or not objs:
             raise _fail(where, f"scenario[{i}].objective", "missing (at least one [[objective]]: metric and goal)")
@@ -250,7 +272,13 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
         sname = s.get("name", f"scenario{i}")
         if not isinstance(sname, str) or not sname.isidentifier():
             raise _fail(where, f"scenario[{i}].name", f"must be a word (letters, digits, _), got {sname!r}")
-        scenarios.append(Scenario(sname, str(s.get("description", "")), obs))
+        front = s.get("front", False)
+        field = "problem.front" if "scenario" not in data else f"scenario[{i}].front"
+        if not isinstance(front, bool):
+            raise _fail(where, field, f"must be true or false, got {front!r}")
+        if front:
+            _check_front(where, field, f"scenario[{i}]", objs, obs)
+        scenarios.append(Scenario(sname, str(s.get("description", "")), obs, front))
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise _fail(where, "scenario", "names must differ")
@@ -264,11 +292,53 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
                    quick=quick, references=tuple(refs), residual_periods=resid, source=where)
 
 
-def _check_drive(where: str, field: str, drive: dict) -> None:
+def _check_drive(where: str, field: str, drive: dict, window: float) -> None:
     if drive["drive.shaper"] not in shaping.KINDS:
         raise _fail(where, f"{field}.shaper", f"{drive['drive.shaper']!r} is not one of {', '.join(shaping.KINDS)}")
     _number(where, f"{field}.frequency_error", drive["drive.frequency_error"], lo=-0.5, hi=0.5)
     _number(where, f"{field}.tolerance", drive["drive.tolerance"], lo=0.0, lo_open=True, hi=0.5)
+    for key in TRAIN_KEYS:
+        if key in drive:
+            name = key.split(".", 1)[1]
+            if key.startswith("drive.train.t"):  # seconds after the first impulse, within the case's window
+                _number(where, f"{field}: {name}", drive[key], lo=0.0, hi=window)
+            else:  # a weight relative to the first impulse's 1 (pushes only: >= 0)
+                _number(where, f"{field}: {name}", drive[key], lo=0.0, hi=TRAIN_MAX_WEIGHT)
+
+
+def _check_train(where: str, drive: dict, variables: list[Variable]) -> None:
+    """A custom train: its impulses numbered 1.. without gaps, each with a time and a weight (a default of
+    [drive] or a variable), and drive.shaper able to be custom; drive.shaper = custom needs one impulse."""
+    have = set(k for k in drive if k in TRAIN_KEYS) | {v.key for v in variables if v.key in TRAIN_KEYS}
+    n = max((int(k[-1]) for k in have), default=0)
+    for i in range(1, n + 1):
+        for x, what in (("t", "time"), ("a", "weight")):
+            if f"drive.train.{x}{i}" not in have:
+                raise _fail(where, "drive.train", f"impulse {i + 1} needs its {what} drive.train.{x}{i} (a variable or "
+                                                  f"[drive] train_{'times' if x == 't' else 'amplitudes'})")
+    shaper_var = next((v for v in variables if v.key == "drive.shaper"), None)
+    can_custom = "custom" in shaper_var.choices if shaper_var else drive["drive.shaper"] == "custom"
+    if n and not can_custom:
+        raise _fail(where, "drive.train", "train keys need drive.shaper = \"custom\" (the [drive] default or one of "
+                                          "the drive.shaper variable's choices)")
+    if can_custom and not n:
+        raise _fail(where, "drive.shaper", "custom needs a train: drive.train.t1 and drive.train.a1 (variables or "
+                                           "[drive] train_times / train_amplitudes), up to "
+                                           f"{shaping.MAX_IMPULSES - 1} impulses after the first")
+    bad = next((v for v in variables if v.key in TRAIN_KEYS and v.choices), None)
+    if bad:
+        raise _fail(where, "variable", f"{bad.key}: give bounds, not choices")
+
+
+def _check_front(where: str, field: str, sfield: str, raw: list, obs: tuple[Objective, ...]) -> None:
+    """front = true: exactly two objectives, different, without weights (the sweep sets them)."""
+    if len(obs) != 2:
+        raise _fail(where, field, f"a front needs exactly two objectives, got {len(obs)}")
+    for j, o in enumerate(raw):
+        if "weight" in o:
+            raise _fail(where, f"{sfield}.objective[{j}].weight", "not with front = true (the front sweeps the weights)")
+    if obs[0] == obs[1]:
+        raise _fail(where, field, f"the two objectives are the same ({obs[0].goal} {obs[0].metric}): no trade-off")
 
 
 def _variable(where: str, field: str, v: Any, case: Case) -> Variable:
@@ -295,10 +365,11 @@ def _variable(where: str, field: str, v: Any, case: Case) -> Variable:
         trial = tuple(c)
     if key.startswith("drive."):
         if key not in DRIVE_KEYS:
-            raise _fail(where, f"{field}.key", f"{key!r}: unknown drive key (accepted: {', '.join(DRIVE_KEYS)})")
+            raise _fail(where, f"{field}.key", f"{key!r}: unknown drive key (accepted: {', '.join(DRIVE_KEYS[:3])}, "
+                                               f"drive.train.t1..t{shaping.MAX_IMPULSES - 1} and .a1..a{shaping.MAX_IMPULSES - 1})")
         for x in trial:
             d = {"drive.shaper": "none", "drive.frequency_error": 0.0, "drive.tolerance": 0.05, key: x}
-            _check_drive(where, f"{field}: drive", d)
+            _check_drive(where, f"{field}: drive", d, case.periods / case.physical.frequency)
         return var
     if key.startswith("holder.") and key not in HOLDER_KEYS:
         raise _fail(where, f"{field}.key", f"{key!r}: accepted holder keys: {', '.join(HOLDER_KEYS)}")
@@ -351,4 +422,8 @@ def _optimizer(where: str, field: str, o: Any, default: Optimizer) -> Optimizer:
                      tol=_number(where, f"{field}.tol", o.get("tol", default.tol), lo=0.0),
                      restarts=_integer(where, f"{field}.restarts", o.get("restarts", default.restarts), 1, 100),
                      samples=None if o.get("samples", default.samples) is None else
-                     _integer(where, f"{field}.samples", o.get("samples", default.samples), 101, 100_000))
+                     _integer(where, f"{field}.samples", o.get("samples", default.samples), 101, 100_000),
+                     front_weights=_integer(where, f"{field}.front_weights",
+                                            o.get("front_weights", default.front_weights), *FRONT_WEIGHTS),
+                     front_mujoco=_integer(where, f"{field}.front_mujoco", o.get("front_mujoco", default.front_mujoco),
+                                           2, 1000))

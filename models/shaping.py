@@ -33,6 +33,11 @@ residual vibration
 
 Cost: the shaper's duration t_n (ZV: T/2, ZVD and EI: T) and the delay of the axial impulse's centroid,
 sum A_i t_i (ZV: K/(1+K) T/2, ZVD: K T/(1+K)).
+
+A general train (`custom`, optimised by `pipette design`, docs/DESIGN.md): K <= 4 impulses at given
+times relative to the first, with non-negative weights normalised to sum 1 (so the axial impulse, the
+stroke, is kept as by every shaper). For K = 2 the train of zero residual at w0 is the ZV shaper above
+(its unique positive solution with the shortest t_2): what an optimiser of the residual must recover.
 """
 
 from __future__ import annotations
@@ -44,14 +49,15 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError
 
-KINDS = ("none", "zv", "zvd", "ei")
+KINDS = ("none", "zv", "zvd", "ei", "custom")  # custom: a general train from given times and amplitudes (`custom`)
+MAX_IMPULSES = 4  # a custom train's impulses (the first at t = 0 and up to three more)
 EI_TOLERANCE = 0.05  # V_tol: the residual EI allows at the design frequency (5 %)
 
 
 @dataclasses.dataclass(frozen=True)
 class Shaper:
     """Impulses at times (n,) with amplitudes (n,), sum 1, times[0] = 0, in the units of the design
-    frequency's reciprocal. kind: "none" (one unit impulse), "zv", "zvd", "ei"; design: (omega_n, zeta)."""
+    frequency's reciprocal. kind: "none" (one unit impulse), "zv", "zvd", "ei", "custom"; design: (omega_n, zeta)."""
 
     kind: str
     times: tuple[float, ...]
@@ -150,8 +156,26 @@ def ei(omega: float, zeta: float, tolerance: float = EI_TOLERANCE) -> Shaper:
     return Shaper("ei", tuple(times.tolist()), tuple(amps.tolist()), omega, zeta, v)
 
 
+def custom(times, weights, omega: float = math.nan, zeta: float = 0.0) -> Shaper:
+    """A general train: impulses at `times` (K,) relative to the first (times[0] = 0; any order, sorted
+    here) with non-negative `weights` (K,), normalised to amplitudes summing to 1 (the axial impulse
+    kept). omega, zeta: recorded only (the plant the train was meant for, if any)."""
+    t, a = np.asarray(times, float), np.asarray(weights, float)
+    if t.ndim != 1 or t.shape != a.shape or not 1 <= len(t) <= MAX_IMPULSES:
+        raise PipetteError(f"custom train: times {list(t)} and weights {list(a)}: accepted: 1 to {MAX_IMPULSES} "
+                           "impulses, as many times as weights")
+    if not (np.all(np.isfinite(t)) and np.all(t >= 0) and t[0] == 0.0):
+        raise PipetteError(f"custom train: times {list(t)}: accepted: finite, >= 0, the first 0 (relative to it)")
+    if not (np.all(np.isfinite(a)) and np.all(a >= 0) and a.sum() > 0):
+        raise PipetteError(f"custom train: weights {list(a)}: accepted: finite, >= 0, not all 0")
+    order = np.argsort(t, kind="stable")
+    return Shaper("custom", tuple(t[order].tolist()), tuple((a[order] / a.sum()).tolist()), omega, zeta)
+
+
 def design(kind: str, omega: float, zeta: float, *, tolerance: float = EI_TOLERANCE) -> Shaper:
-    """The shaper `kind` (KINDS) for natural frequency omega and damping ratio zeta."""
+    """The shaper `kind` (KINDS but custom: use `custom`) for natural frequency omega and damping ratio zeta."""
+    if kind == "custom":
+        raise PipetteError("shaper 'custom': give its times and weights (shaping.custom), not a frequency")
     if kind == "none":
         return Shaper("none", (0.0,), (1.0,), omega, zeta)
     if kind == "zv":

@@ -74,8 +74,15 @@ def build(problem: Problem, values: dict, quick: bool = False) -> Design:
         changes["excitation.frequency"], changes["excitation.decay_rate"] = f_h, eps_h
     case = base.replace(changes) if changes else base
     factor = (coupling / HOLDER_COUPLING) * (HOLDER_MASS_KG / mass) * (p.frequency / f_h)
-    wn, zeta = shaping.damping_ratio(2 * math.pi * (1 + float(drive["drive.frequency_error"])), case.groups.eta)
-    shaper = shaping.design(drive["drive.shaper"], wn, zeta, tolerance=float(drive["drive.tolerance"]))
+    err = float(drive["drive.frequency_error"])
+    wn, zeta = shaping.damping_ratio(2 * math.pi * (1 + err), case.groups.eta)
+    if drive["drive.shaper"] == "custom":  # times [s] -> t* = f0 t; e scales them as a shaper for f_h (1 + e)
+        n = sum(1 for k in drive if k.startswith("drive.train.t"))
+        f0 = case.physical.frequency
+        times = [0.0] + [float(drive[f"drive.train.t{i}"]) * f0 / (1 + err) for i in range(1, n + 1)]
+        shaper = shaping.custom(times, [1.0] + [float(drive[f"drive.train.a{i}"]) for i in range(1, n + 1)], wn, zeta)
+    else:
+        shaper = shaping.design(drive["drive.shaper"], wn, zeta, tolerance=float(drive["drive.tolerance"]))
     dt_out = case.periods / (case.samples - 1)
     return Design(values=dict(values), case=case, factor=factor, shaper=shaper.quantised(dt_out),
                   holder_table={"mass": mass, "coupling": coupling})
@@ -159,18 +166,35 @@ def objective(scenario: Scenario, row: dict, refs: dict[str, dict]) -> float:
     Infeasible or failed designs: PENALTY + violation."""
     if row.get("status") != "ok":
         return PENALTY + float(row.get("violation", 1.0))
+    return float(sum(o.weight * f for o, f in zip(scenario.objectives, terms(scenario, row, refs))))
+
+
+def terms(scenario: Scenario, row: dict, refs: dict[str, dict]) -> list[float]:
+    """Each objective's unweighted term of a feasible row (`objective`): a front's coordinates."""
     first = next(iter(refs.values()))
-    total = 0.0
+    out = []
     for o in scenario.objectives:
         col = METRIC_COLUMNS[o.metric]
         v = row[col]
         if o.goal == "match":
             target = refs[o.target][col] if isinstance(o.target, str) else o.target
-            total += o.weight * abs(v / target - 1.0)
+            out.append(abs(v / target - 1.0))
         else:
             scale = first[col] or 1.0
-            total += o.weight * (v / scale if o.goal == "minimize" else -v / scale)
-    return float(total)
+            out.append(v / scale if o.goal == "minimize" else -v / scale)
+    return [float(x) for x in out]
+
+
+def non_dominated(points) -> list[int]:
+    """Indices of the non-dominated points of (n, 2) objectives to minimise, in increasing f_1: no other
+    point is <= in both and < in one. Of equal points the first is kept."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    keep, best2 = [], math.inf
+    for i in np.lexsort((np.arange(len(pts)), pts[:, 1], pts[:, 0])):
+        if pts[i, 1] < best2:
+            keep.append(int(i))
+            best2 = pts[i, 1]
+    return keep
 
 
 def target_values(scenario: Scenario, refs: dict[str, dict]) -> dict[str, float | None]:
@@ -250,6 +274,9 @@ class ScenarioResult:
     history: list[float]  # objective of every evaluation, in the optimiser's order
     evaluations: int
     message: str
+    visited: list[dict] = dataclasses.field(default_factory=list)  # the rows it evaluated, in order
+    front: list[dict] | None = None  # a front scenario: its non-dominated rows, increasing in the first term
+    sweep: list[dict] | None = None  # a front scenario: each weight's optimum
 
 
 def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> ScenarioResult:
@@ -264,9 +291,12 @@ def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> Scenar
     history: list[float] = []
     best: list = [math.inf, None]
 
+    visited: list[dict] = []
+
     def score(row: dict) -> float:
         f = objective(scenario, row, refs)
         history.append(f)
+        visited.append(row)
         if f < best[0]:
             best[0], best[1] = f, row
         return f
@@ -291,7 +321,44 @@ def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> Scenar
                      options={"maxiter": 10 * opt.maxiter * len(bounds), "xatol": opt.tol, "fatol": opt.tol})
         message = f"Nelder-Mead from the best {len(starts)} of {len(sample)} Latin-hypercube points"
     return ScenarioResult(scenario=scenario, best=best[1], best_objective=best[0], history=history,
-                          evaluations=len(history), message=message)
+                          evaluations=len(history), message=message, visited=visited)
+
+
+def sweep_weights(n: int) -> list[float]:
+    """The front's weights w (of the second term): n from 0 to 1, both ends included."""
+    return [float(w) for w in np.linspace(0.0, 1.0, n)]
+
+
+def optimise_front(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> ScenarioResult:
+    """The Pareto front of a scenario's two objectives: the scalar optimiser (same method, seed and
+    settings) on (1 - w) f_1 + w f_2 for each weight of `sweep_weights`, the non-dominated set then
+    filtered from every feasible design the sweep evaluated (so points between the weights' optima, and
+    on non-convex parts of the front that no weighted sum reaches, are kept too). The scenario's optimum
+    is the front point of least f_1 + f_2 (equal weights), its history that sum over the whole sweep."""
+    o1, o2 = scenario.objectives
+    sweep, visited = [], []
+    for w in sweep_weights(ev.problem.settings(ev.quick).front_weights):
+        sc = dataclasses.replace(scenario, objectives=(dataclasses.replace(o1, weight=1.0 - w),
+                                                       dataclasses.replace(o2, weight=w)), front=False)
+        r = optimise(ev, sc, refs)
+        visited += r.visited
+        sweep.append({"weight": w, "key": r.best["key"], "objective": r.best_objective,
+                      "terms": terms(scenario, r.best, refs) if r.best.get("status") == "ok" else None})
+    unique = list({r["key"]: r for r in visited if r.get("status") == "ok"}.values())
+    front = [unique[i] for i in non_dominated([terms(scenario, r, refs) for r in unique])]
+    history = [objective(scenario, r, refs) for r in visited]
+    i = int(np.argmin(history))
+    return ScenarioResult(scenario=scenario, best=visited[i], best_objective=history[i], history=history,
+                          evaluations=len(history), message=f"weighted-sum sweep, {len(sweep)} weights: "
+                          f"{len(front)} non-dominated of {len(unique)} feasible designs", visited=visited,
+                          front=front, sweep=sweep)
+
+
+def front_subset(n: int, cap: int) -> list[int]:
+    """At most `cap` indices of n front points, evenly spaced along it, both ends included."""
+    if n <= cap:
+        return list(range(n))
+    return sorted({int(round(x)) for x in np.linspace(0, n - 1, cap)})
 
 
 def reference_values(fill: str) -> dict:
