@@ -134,10 +134,10 @@ def sweep(spec_or_name: str | os.PathLike, *, out_dir: str | os.PathLike | None 
     dict per point by column name (docs/SWEEPS.md). Resumable: out_dir (default out/<name>) keeps
     the CSV, the plot and the journal. workers: processes here; scheduler: a Dask address."""
     from icsi_pipette.renders import sweep_plot
-    from icsi_pipette.sim import sweep as sweeps
+    from icsi_pipette.sim.sweep import load, run
 
-    sw = sweeps.load(spec_or_name)
-    result = sweeps.run(sw, out_dir=out_dir or f"out/{sw.name}", workers=workers, scheduler=scheduler,
+    sw = load(spec_or_name)
+    result = run(sw, out_dir=out_dir or f"out/{sw.name}", workers=workers, scheduler=scheduler,
                         progress=progress, plot=sweep_plot.plot if plot else None)
     return result.rows
 
@@ -147,9 +147,9 @@ def environment(case: Case, control: str = "prescribed", **options: Any):
     "prescribed" (the base follows the excitation) or "holder" (the holder's lateral mode is live;
     the action is an extra lateral force on it). sim/environment.py documents the observations,
     the action's unit and the reward."""
-    from icsi_pipette.sim import environment as env
+    import icsi_pipette.sim.environment
 
-    return env.environment(case, control=control, **options)
+    return icsi_pipette.sim.environment.environment(case, control=control, **options)
 
 
 def export_mjcf(case: Case, path: str | os.PathLike, *, segments: int | None = None) -> str:

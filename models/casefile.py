@@ -15,7 +15,6 @@ import dataclasses
 import functools
 import math
 import pathlib
-import tomllib
 from importlib import resources
 from typing import Any, Mapping
 
@@ -45,91 +44,9 @@ from icsi_pipette.models.params import (
     Pulse,
     Tilt,
 )
-
+from icsi_pipette.models.tables import Table, assign, read_toml, unset
 
 # ----------------------------------------------------------------------------- reading
-class _Table:
-    """Typed, range-checked access to one TOML table; remembers which keys were read."""
-
-    def __init__(self, name: str, data: Any, where: str):
-        if not isinstance(data, dict):
-            raise CaseError(f"{where}: [{name}] must be a table")
-        self.name, self.data, self.where, self.used = name, data, where, set()
-
-    def _fail(self, key: str, msg: str) -> CaseError:
-        return CaseError(f"{self.where}: {self.name}.{key}: {msg}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def number(self, key: str, default: float | None = None, *, lo: float | None = None,
-               lo_open: bool = False, hi: float | None = None, required: bool = False) -> float | None:
-        self.used.add(key)
-        if key not in self.data:
-            if required:
-                raise self._fail(key, f"missing (required; {_range_text(lo, lo_open, hi)})")
-            return default
-        v = self.data[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise self._fail(key, f"must be a number, got {v!r}")
-        v = float(v)
-        if not math.isfinite(v):
-            raise self._fail(key, f"must be finite, got {v}")
-        if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
-            raise self._fail(key, f"{v:g} is out of range ({_range_text(lo, lo_open, hi)})")
-        return v
-
-    def integer(self, key: str, default: int | None, *, lo: int, hi: int) -> int | None:
-        self.used.add(key)
-        if key not in self.data:
-            return default
-        v = self.data[key]
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise self._fail(key, f"must be a whole number, got {v!r}")
-        if not lo <= v <= hi:
-            raise self._fail(key, f"{v} is out of range ({lo} to {hi})")
-        return v
-
-    def choice(self, key: str, options: tuple[str, ...], default: str | None = None) -> str:
-        self.used.add(key)
-        v = self.data.get(key, default)
-        if v is None:
-            raise self._fail(key, f"missing (one of {', '.join(options)})")
-        if v not in options:
-            raise self._fail(key, f"{v!r} is not one of {', '.join(options)}")
-        return v
-
-    def boolean(self, key: str, default: bool) -> bool:
-        self.used.add(key)
-        v = self.data.get(key, default)
-        if not isinstance(v, bool):
-            raise self._fail(key, f"must be true or false, got {v!r}")
-        return v
-
-    def string(self, key: str) -> str | None:
-        self.used.add(key)
-        v = self.data.get(key)
-        if v is not None and not isinstance(v, str):
-            raise self._fail(key, f"must be a string, got {v!r}")
-        return v
-
-    def sub(self, key: str) -> "_Table | None":
-        self.used.add(key)
-        return _Table(f"{self.name}.{key}", self.data[key], self.where) if key in self.data else None
-
-    def done(self) -> None:
-        extra = sorted(set(self.data) - self.used)
-        if extra:
-            raise self._fail(extra[0], "unknown key")
-
-
-def _range_text(lo: float | None, lo_open: bool, hi: float | None) -> str:
-    parts = []
-    if lo is not None:
-        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
-    if hi is not None:
-        parts.append(f"<= {hi:g}")
-    return "accepted: " + (" and ".join(parts) if parts else "any finite number")
 
 
 _PHYSICAL_TABLES = ("pipette", "fill", "medium", "membrane", "excitation")
@@ -154,16 +71,6 @@ def resolve(spec: str | pathlib.Path, folder: str = "cases", what: str = "case")
     if q.is_file():
         return q
     raise CaseError(f"{spec}: no such {what} file or bundled {what} (bundled: {', '.join(bundled_cases(folder))})")
-
-
-def read_toml(path: pathlib.Path) -> dict[str, Any]:
-    """Parse a TOML file; a syntax or read error is one CaseError line naming the file."""
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise CaseError(f"{path}: not valid TOML: {e}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise CaseError(f"{path}: cannot read: {e}") from None
 
 
 def load(spec: str | pathlib.Path) -> Case:
@@ -196,37 +103,13 @@ def _reread(data: dict[str, Any], where: str, name: str, base_dir: pathlib.Path 
                      base_dir=base_dir)
 
 
-def assign(data: dict[str, Any], path: str, value: Any, where: str) -> None:
-    """Set the dotted key `path` of a parsed case (or sweep) mapping, creating tables on the way."""
-    *tables, key = path.split(".")
-    node = data
-    for i, t in enumerate(tables):
-        node = node.setdefault(t, {})
-        if not isinstance(node, dict):
-            raise CaseError(f"{where}: {'.'.join(tables[:i + 1])} is a value in the base case, not a table")
-    if isinstance(node.get(key), dict) and not isinstance(value, dict):
-        raise CaseError(f"{where}: is a table in the base case; set one of its keys")
-    node[key] = value
-
-
-def unset(data: dict[str, Any], path: str, where: str) -> None:
-    """Delete the dotted key `path` of a parsed mapping (an error if it is not there)."""
-    *tables, key = path.split(".")
-    node = data
-    for t in tables:
-        node = node.get(t) if isinstance(node, dict) else None
-    if not isinstance(node, dict) or key not in node:
-        raise CaseError(f"{where}: not in the base case")
-    del node[key]
-
-
 def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case",
               base_dir: pathlib.Path | None = None) -> Case:
     """Validate a case given as a parsed TOML mapping."""
     for key in data:
         if key not in _ALL_TABLES:
             raise CaseError(f"{where}: [{key}]: unknown table (accepted: {', '.join(_ALL_TABLES)})")
-    meta = _Table("case", data.get("case", {}), where)
+    meta = Table("case", data.get("case", {}), where)
     name = meta.string("name") or name
     description = meta.string("description")
     # the plausible-range checks of models/plausible.py (physical cases); false = deliberate
@@ -262,12 +145,12 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
             raise CaseError(f"{where}: membrane.tilt_deg / excitation.out_of_plane: not supported together with a "
                             "profiled section (pipette.tip_*_diameter, fill.column_length); give one variant at a time")
 
-    out = _Table("output", data.get("output", {}), where)
+    out = Table("output", data.get("output", {}), where)
     periods = out.number("periods", 6.0, lo=0.0, lo_open=True, hi=1e4)
     samples = out.integer("samples", 3001, lo=2, hi=10_000_000)
     out.done()
 
-    mj = _Table("mujoco", data.get("mujoco", {}), where)
+    mj = Table("mujoco", data.get("mujoco", {}), where)
     segments = mj.integer("segments", None, lo=2, hi=2000)
     fidelity = mj.choice("fidelity", FIDELITIES, "default")
     dt_s = mj.number("timestep", None, lo=0.0, lo_open=True)
@@ -296,14 +179,14 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
 
 def _read_physical(data: dict[str, Any], where: str, *,
                    check_ranges: bool = True) -> tuple[Physical, Profile | None, Drag | None]:
-    def plausible_(t: _Table, key: str, value: float | None, reference: float | None = None) -> float | None:
+    def plausible_(t: Table, key: str, value: float | None, reference: float | None = None) -> float | None:
         """value, refused in one line when outside models/plausible.py's range (unless check_ranges = false)."""
         msg = plausible.problem(f"{t.name}.{key}", value, reference) if check_ranges and value is not None else None
         if msg:
             raise CaseError(f"{where}: {msg}")
         return value
 
-    p = _Table("pipette", data["pipette"], where)
+    p = Table("pipette", data["pipette"], where)
     length = plausible_(p, "length", p.number("length", required=True, lo=0.0, lo_open=True))
     do = plausible_(p, "outer_diameter", p.number("outer_diameter", required=True, lo=0.0, lo_open=True))
     di = plausible_(p, "inner_diameter", p.number("inner_diameter", required=True, lo=0.0))
@@ -322,7 +205,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
                                             f"tip_outer_diameter {do_tip or do:g} (accepted: 0 <= Di_tip < Do_tip)")
     p.done()
 
-    f = _Table("fill", data.get("fill", {}), where)
+    f = Table("fill", data.get("fill", {}), where)
     material = f.choice("material", FILL_NAMES, "empty")
     if material == "custom":
         rho_f = plausible_(f, "density", f.number("density", required=True, lo=0.0))
@@ -338,7 +221,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
     rho_r = plausible_(f, "remainder_density", f.number("remainder_density", None, lo=0.0))
     f.done()
 
-    m = _Table("medium", data.get("medium", {}), where)
+    m = Table("medium", data.get("medium", {}), where)
     law = m.choice("drag", DRAG_LAWS, "linear")
     c = plausible_(m, "damping", m.number("damping", 0.0, lo=0.0))
     drag_si = None
@@ -354,7 +237,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
                 raise m._fail(key, "only with drag = \"nonlinear\" (the linear law uses damping = c)")
     m.done()
 
-    mb = _Table("membrane", data.get("membrane", {}), where)
+    mb = Table("membrane", data.get("membrane", {}), where)
     contact = mb.choice("contact", TIPS, "free")
     k = mb.number("stiffness", None, lo=0.0, lo_open=True)
     if contact == "spring" and k is None:
@@ -370,7 +253,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
     mb.done()
     # contact = free with an axial force is Beck's column: the follower load on a free tip
 
-    x = _Table("excitation", data.get("excitation", {}), where)
+    x = Table("excitation", data.get("excitation", {}), where)
     kind = x.choice("kind", KINDS, "decaying_sine")
     a0 = plausible_(x, "amplitude", x.number("amplitude", required=True, lo=0.0, lo_open=True), length)
     f0 = plausible_(x, "frequency", x.number("frequency", required=True, lo=0.0, lo_open=True))
@@ -406,7 +289,7 @@ def _read_physical(data: dict[str, Any], where: str, *,
                                          power_star=drag.power * a0 ** (1 / 3) * f0 ** (-2 / 3) / rho_a)
 
 
-def indentation_force(t: _Table) -> float:
+def indentation_force(t: Table) -> float:
     """Axial force of eq. (2): T = 2 pi r sigma cos(theta), sigma = k_D (S2 - S1)/S0.
 
     S0 = 4 pi R^2 (undeformed oocyte), S1 = 2 pi R h (spherical cap), S2 = pi r d (cone).
@@ -432,7 +315,7 @@ def indentation_force(t: _Table) -> float:
 
 
 def _read_scaled(data: dict[str, Any], where: str, base_dir: pathlib.Path | None) -> tuple[Groups, BaseMotion, None]:
-    s = _Table("scaled", data["scaled"], where)
+    s = Table("scaled", data["scaled"], where)
     tip = s.choice("tip", TIPS, "free")
     g = Groups(
         lam=s.number("lambda", required=True, lo=0.0, lo_open=True),
@@ -452,7 +335,7 @@ def _read_scaled(data: dict[str, Any], where: str, base_dir: pathlib.Path | None
     step_rate = s.number("step_rate", None, lo=0.0, lo_open=True)
     onset_time = s.number("onset_time", None, lo=0.0, lo_open=True)
     s.done()
-    x = _Table("excitation", data.get("excitation", {}), where)
+    x = Table("excitation", data.get("excitation", {}), where)
     kind = x.choice("kind", KINDS, "decaying_sine")
     onset = x.choice("onset", ONSETS, "impulsive")
     file = x.string("file")
@@ -501,7 +384,6 @@ def _read_samples(file: str | None, kind: str, where: str, base_dir: pathlib.Pat
     return tuple(t.tolist()), tuple(w.tolist())
 
 
-
 def holder_defaults(case: Case) -> tuple[Holder, Pulse]:
     """The [holder] and [pulse] of an empty `[holder]` table for this case (docs/HOLDER.md's defaults:
     M_h = 1e-5 kg (mass_ratio 1e4 for a group-only case), f_h = f0, eps_h = eps, coupling 0.05, a
@@ -511,11 +393,11 @@ def holder_defaults(case: Case) -> tuple[Holder, Pulse]:
 
 
 def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, where: str) -> tuple[Holder, Pulse]:
-    h = _Table("holder", data.get("holder", {}), where)
+    h = Table("holder", data.get("holder", {}), where)
     rho_l = p.mass_per_length * p.length if p is not None else None
     f0 = p.frequency if p is not None else None
 
-    def si_only(t: _Table, key: str, alt: str) -> None:
+    def si_only(t: Table, key: str, alt: str) -> None:
         if p is None and t.has(key):
             raise t._fail(key, f"a group-only case has no SI units; use {alt}")
 
@@ -564,7 +446,7 @@ def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, wher
     h.done()
     holder = Holder(mass_ratio=ratio, frequency_star=freq, decay_star=decay, coupling=coupling, mass_kg=m_si)
 
-    u = _Table("pulse", data.get("pulse", {}), where)
+    u = Table("pulse", data.get("pulse", {}), where)
     for key, alt in (("width", "width_star"), ("peak_force", "amplitude_star"), ("amplitude", "amplitude_star"),
                      ("repetition", "repetition_star")):
         si_only(u, key, alt)
@@ -607,7 +489,6 @@ def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, wher
     return holder, pulse
 
 
-
 TILT_MEMBRANE_KEYS = ("tilt_deg", "tilt_azimuth_deg", "normal_stiffness")
 TILT_EXCITATION_KEYS = ("out_of_plane", "out_of_plane_phase_deg")
 
@@ -617,7 +498,7 @@ def _read_tilt(data: dict[str, Any], where: str, g: Groups, base: BaseMotion, p:
     xd, md = data.get("excitation", {}), data.get("membrane", {})
     if not any(k in xd for k in TILT_EXCITATION_KEYS) and not any(k in md for k in TILT_MEMBRANE_KEYS):
         return None
-    x = _Table("excitation", xd, where)
+    x = Table("excitation", xd, where)
     r = x.number("out_of_plane", 0.0, lo=0.0, hi=10.0)
     psi = x.number("out_of_plane_phase_deg", 0.0, lo=-180.0, hi=180.0)
     if r and base.kind != "decaying_sine":
@@ -629,7 +510,7 @@ def _read_tilt(data: dict[str, Any], where: str, g: Groups, base: BaseMotion, p:
     alpha = beta = 0.0
     ratio, load = 1.0, 0.0
     if any(k in md for k in TILT_MEMBRANE_KEYS):
-        m = _Table("membrane", md, where)  # only physical cases have [membrane]
+        m = Table("membrane", md, where)  # only physical cases have [membrane]
         if p.contact != "spring":
             raise m._fail(next(k for k in TILT_MEMBRANE_KEYS if k in md), f"needs contact = spring, got {p.contact} "
                           "(a pinned tip is held in every lateral direction: a tilt cannot couple y and z)")

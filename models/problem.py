@@ -229,11 +229,11 @@ def from_dict(data: dict[str, Any], *, where: str = "<problem>", base_dir: pathl
     drive = {"drive.shaper": dr.get("shaper", "none"), "drive.frequency_error": dr.get("frequency_error", 0.0),
              "drive.tolerance": dr.get("tolerance", shaping.EI_TOLERANCE)}
     window = case.periods / case.physical.frequency  # s: the longest meaningful train time
-    for name, x in (("train_times", "t"), ("train_amplitudes", "a")):
-        if name in dr:
-            vals = dr[name]
+    for table_key, x in (("train_times", "t"), ("train_amplitudes", "a")):
+        if table_key in dr:
+            vals = dr[table_key]
             if not isinstance(vals, list) or not 1 <= len(vals) <= shaping.MAX_IMPULSES - 1:
-                raise _fail(where, f"drive.{name}", f"must be a list of 1 to {shaping.MAX_IMPULSES - 1} numbers "
+                raise _fail(where, f"drive.{table_key}", f"must be a list of 1 to {shaping.MAX_IMPULSES - 1} numbers "
                                                     f"(impulses 2.. after the first), got {vals!r}")
             drive |= {f"drive.train.{x}{i}": v for i, v in enumerate(vals, 1)}
     _check_drive(where, "drive", drive, window)

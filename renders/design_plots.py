@@ -54,3 +54,27 @@ def robustness(path, rows: list[dict], *, keys: tuple[str, ...], labels: dict[st
         ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     return canvas.save(fig, path, dpi=110, tight=True)
+
+
+def front(path, evaluated: list, points: list, mujoco: list, baselines: dict[str, list], *, labels: list[str],
+          title: str) -> str:
+    """A two-objective Pareto front: every feasible evaluated design (grey), the non-dominated ones (the
+    front, joined in order), their MuJoCo values where re-simulated (crosses) and the baselines (the
+    reference fills on the base pipette, unshaped: stars, named). Coordinates: the objectives' terms."""
+    plt = canvas.pyplot()
+    fig, ax = plt.subplots(figsize=(5.6, 4.2))
+    ev = np.asarray(evaluated, float).reshape(-1, 2)
+    ax.plot(ev[:, 0], ev[:, 1], ".", color="0.7", ms=3, label=f"evaluated ({len(ev)})")
+    pts = np.asarray(points, float).reshape(-1, 2)
+    ax.plot(pts[:, 0], pts[:, 1], "o-", color="C3", ms=4, lw=1.0, label=f"front ({len(pts)})")
+    mj = np.asarray([m for m in mujoco if m is not None], float).reshape(-1, 2)
+    if len(mj):
+        ax.plot(mj[:, 0], mj[:, 1], "x", color="k", ms=5, label=f"front in MuJoCo + holder ({len(mj)})")
+    for i, (name, (f1, f2)) in enumerate(baselines.items()):
+        ax.plot([f1], [f2], "*", ms=11, color=f"C{i % 3}", label=f"{name} (baseline)")
+        ax.annotate(name, (f1, f2), textcoords="offset points", xytext=(5, 4), fontsize=7)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    return canvas.save(fig, path, dpi=110, tight=True)

@@ -111,7 +111,7 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
     """
     import mujoco
 
-    from icsi_pipette import progress as progress_bar
+    import icsi_pipette.progress
 
     model = scene.model
     names = camera_names(model)
@@ -144,7 +144,7 @@ def render_frames(scene, history: History, t_star: np.ndarray, *, camera: str, w
     except Exception as e:  # the GL context: a missing or broken system library
         model.cam_fovy[cam.id] = fovy0
         raise RenderError(f"cannot create an off-screen GL context ({type(e).__name__}: {e})".splitlines()[0]) from None
-    bar = progress_bar.bar(len(t_star), f"render {title}", progress=progress, unit="frame")
+    bar = icsi_pipette.progress.bar(len(t_star), f"render {title}", progress=progress, unit="frame")
     try:
         mesh = model.mesh("oolemma_mesh") if scene.dent_weight is not None else None
         for i, ts in enumerate(t_star):

@@ -163,11 +163,11 @@ def run_many(sweeps: Sequence[Sweep], *, out_dirs: Sequence[str | os.PathLike], 
                       else (serial, "serial"))
     from tqdm import tqdm
 
-    from icsi_pipette import progress as progress_bar
+    import icsi_pipette.progress
 
     label = jobs[0].sweep.name if len(jobs) == 1 else f"{len(jobs)} sweeps"
     bar = tqdm(total=sum(len(j.sweep.points) for j in jobs), initial=sum(len(j.rows) for j in jobs), desc=label,
-               unit="pt", file=sys.stderr, disable=not progress_bar.enabled(progress), dynamic_ncols=True)
+               unit="pt", file=sys.stderr, disable=not icsi_pipette.progress.enabled(progress), dynamic_ncols=True)
     try:
         for job in jobs:
             job.fd = open_journal(job.journal)

@@ -38,8 +38,8 @@ import numpy as np
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile
-from icsi_pipette.models.casefile import _Table
 from icsi_pipette.models.params import Case
+from icsi_pipette.models.tables import Table, assign, read_toml
 
 MODES = ("product", "zip")
 
@@ -156,7 +156,7 @@ def bundled_sweeps() -> list[str]:
 def load(spec: str | os.PathLike) -> Sweep:
     """Read and validate a sweep file (path or bundled name), every point included."""
     path = casefile.resolve(spec, "sweeps", "sweep")
-    return from_dict(casefile.read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
+    return from_dict(read_toml(path), where=str(path), name=path.stem, base_dir=path.parent)
 
 
 def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "sweep",
@@ -165,7 +165,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
     for key in data:
         if key not in ("sweep", "set", "vary", "plot"):
             raise CaseError(f"{where}: [{key}]: unknown table (accepted: sweep, set, vary, plot)")
-    s = _Table("sweep", data.get("sweep", {}), where)
+    s = Table("sweep", data.get("sweep", {}), where)
     name = s.string("name") or name
     description = s.string("description") or ""
     base_spec = s.string("base")
@@ -190,12 +190,12 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
         raise CaseError(f"{where}: [vary]: {n_points} points (accepted: <= {MAX_POINTS})")
 
     try:
-        base_data = casefile.read_toml(base)
+        base_data = read_toml(base)
     except CaseError as e:
         raise CaseError(f"{where}: sweep.base: {' '.join(str(e).split())}") from None
     base_data.pop("case", None)  # name and description do not change a result
     for path in unset:
-        casefile.unset(base_data, path, f"{where}: sweep.unset: {path}")
+        unset(base_data, path, f"{where}: sweep.unset: {path}")
     _merge(base_data, data.get("set", {}))
     plot = _plot(data.get("plot", {}), axes, where)
 
@@ -205,7 +205,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
         point_data = copy.deepcopy(base_data)
         for path, v in values.items():
             if path.split(".")[0] != PARAM:
-                casefile.assign(point_data, path, v, f"{where}: vary.{path}")
+                assign(point_data, path, v, f"{where}: vary.{path}")
         label = ", ".join(f"{k}={_fmt(v)}" for k, v in values.items())
         key = point_key(point_data, values, methods, station, base.parent)
         try:
@@ -230,7 +230,7 @@ def _resolve_base(spec: str, base_dir: pathlib.Path | None, where: str) -> pathl
                         f"(bundled: {', '.join(casefile.bundled_cases())})") from None
 
 
-def _methods(s: _Table, where: str) -> tuple[str, ...]:
+def _methods(s: Table, where: str) -> tuple[str, ...]:
     methods = _string_list(s, "methods", where) or ["analytic", "mujoco"]
     for m in methods:
         if m not in TRACE and ":" not in m:
@@ -240,7 +240,7 @@ def _methods(s: _Table, where: str) -> tuple[str, ...]:
     return tuple(methods)
 
 
-def _string_list(s: _Table, key: str, where: str) -> list[str]:
+def _string_list(s: Table, key: str, where: str) -> list[str]:
     s.used.add(key)
     v = s.data.get(key, [])
     if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
@@ -272,7 +272,7 @@ def _axes(vary: dict[str, Any], mode: str, where: str) -> tuple[Axis, ...]:
 
 
 def _axis(path: str, node: dict[str, Any], mode: str, where: str) -> Axis:
-    t = _Table(f"vary.{path}", node, where)
+    t = Table(f"vary.{path}", node, where)
     group = t.string("group") or ("zip" if mode == "zip" else path)
     if t.has("values"):
         t.used.add("values")
@@ -320,7 +320,7 @@ def _groups(axes: tuple[Axis, ...], where: str) -> list[list[Axis]]:
 
 
 def _plot(node: Any, axes: tuple[Axis, ...], where: str) -> PlotSpec:
-    t = _Table("plot", node, where)
+    t = Table("plot", node, where)
     numeric = [a.path for a in axes if a.numeric]
     x = t.string("x") or (numeric[0] if numeric else axes[0].path)
     if x not in [a.path for a in axes]:
@@ -331,7 +331,7 @@ def _plot(node: Any, axes: tuple[Axis, ...], where: str) -> PlotSpec:
     return PlotSpec(x=x, y=y, logx=logx, logy=logy, split=split)
 
 
-def _flag(t: _Table, key: str) -> bool:
+def _flag(t: Table, key: str) -> bool:
     t.used.add(key)
     v = t.data.get(key, False)
     if not isinstance(v, bool):

@@ -17,7 +17,7 @@ import time
 from typing import Any
 
 from icsi_pipette.io import write_json
-from icsi_pipette.models import problem as problems
+from icsi_pipette.models import problem
 from icsi_pipette.renders import design_plots
 from icsi_pipette.sim import journal, optimise
 
@@ -33,7 +33,7 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
         raise PipetteError(f"--workers {workers}: must be >= 1")
     if scheduler is not None and workers > 1:
         raise PipetteError("--workers and --scheduler: give one (the Dask cluster has its own workers)")
-    prob = problems.load(spec)
+    prob = problem.load(spec)
     out = pathlib.Path(out_dir or f"out/design_{prob.name}")
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -41,13 +41,14 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     n = len(prob.variables)
     per = (opt.popsize * n * (opt.maxiter + 1)) if opt.method == "differential_evolution" else \
         opt.popsize * n + opt.restarts * opt.maxiter * n
-    bar = optimise.progress_bar(per * len(prob.scenarios) + len(prob.references), prob.name, progress)
+    runs = sum(opt.front_weights if sc.front else 1 for sc in prob.scenarios)
+    bar = optimise.progress_bar(per * runs + len(prob.references), prob.name, progress)
     ev = optimise.Evaluator(prob, out, quick=quick, workers=workers, scheduler=scheduler, bar=bar)
     results = []
     try:
         refs = optimise.references(ev)
         for sc in prob.scenarios:
-            results.append(optimise.optimise(ev, sc, refs))
+            results.append((optimise.optimise_front if sc.front else optimise.optimise)(ev, sc, refs))
     finally:
         ev.close()
         bar.close()
@@ -56,8 +57,11 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     keys = [v.key for v in prob.variables]
     rows = list(ev.seen.values())
     cols = ["index", "key", *keys, "status", "shear_force_n", "peak_deflection_m", "residual_rms_m", "peak_tip_m",
-            "stroke_duration_s", "stroke_centroid_s", "solver", "wall_s", *[f"objective_{s.name}" for s in prob.scenarios]]
-    table = [{**r, **{f"objective_{s.name}": optimise.objective(s, r, refs) for s in prob.scenarios}} for r in rows]
+            "stroke_duration_s", "stroke_centroid_s", "solver", "wall_s", *[f"objective_{s.name}" for s in prob.scenarios],
+            *[f"front_{r.scenario.name}" for r in results if r.front is not None]]
+    on_front = {r.scenario.name: {x["key"] for x in r.front} for r in results if r.front is not None}
+    table = [{**r, **{f"objective_{s.name}": optimise.objective(s, r, refs) for s in prob.scenarios},
+              **{f"front_{n}": r["key"] in keys_ for n, keys_ in on_front.items()}} for r in rows]
     journal.write_csv(out / f"{prob.name}.csv", cols, table)
 
     summary: dict[str, Any] = {
@@ -72,12 +76,12 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     design_plots.history(out / "history.png", {r.scenario.name: r.history for r in results},
                          penalty=optimise.PENALTY)
     t_mj = time.perf_counter()
+    first = next(iter(refs.values()))  # floors: 1e-3 of the first reference's value (docs/DESIGN.md)
+    floors = {k: 1e-3 * abs(v) for k, v in _metrics(first).items() if v is not None}
     for r in results:
         sc = r.scenario
         values = {k: r.best[k] for k in keys}
-        first = next(iter(refs.values()))  # floors: 1e-3 of the first reference's value (docs/DESIGN.md)
-        check = optimise.mujoco_check(prob, values, quick, floors={k: 1e-3 * abs(v) for k, v in _metrics(first).items()
-                                                                   if v is not None})
+        check = optimise.mujoco_check(prob, values, quick, floors=floors)
         traces = check.pop("traces")
         base_tr = {f: _reference_trace(prob, f, quick) for f in ("mercury", "empty")}
         curves = [{"label": f"{f} (paper's pipette, unshaped)", **base_tr[f], "style": "--" if f == "empty" else ":",
@@ -103,6 +107,8 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
             "trace_png": str(out / f"{sc.name}_trace.png"),
             "robustness": _robustness(prob, values, quick) if values.get("drive.shaper",
                                                                          dict(prob.drive)["drive.shaper"]) != "none" else None}
+        if r.front is not None:
+            summary["scenarios"][sc.name]["front"] = _front(prob, r, refs, keys, quick, floors, out)
     summary["mujoco_wall_s"] = round(time.perf_counter() - t_mj, 2)
     if video and results:
         summary["video"] = _video(prob, results[-1], keys, out, quick)
@@ -110,6 +116,41 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     write_json(out / f"{prob.name}.json", summary)
     (out / f"{prob.name}.md").write_text(markdown(summary))
     return summary
+
+
+def _front(prob, r, refs: dict, keys: list[str], quick: bool, floors: dict, out: pathlib.Path) -> dict:
+    """A front scenario's JSON: every non-dominated design (values, terms, fast metrics), each (up to the
+    optimiser's front_mujoco, evenly along the front) re-simulated in MuJoCo like an optimum; the sweep;
+    the references' terms; and the plot OUT/<scenario>_front.png."""
+    sc = r.scenario
+    cap = prob.settings(quick).front_mujoco
+    checked = set(optimise.front_subset(len(r.front), cap))
+    points = []
+    for i, row in enumerate(r.front):
+        p = {"values": {k: row[k] for k in keys}, "terms": optimise.terms(sc, row, refs), "fast": _metrics(row),
+             "stroke_duration_s": row.get("stroke_duration_s")}
+        if i in checked:
+            check = optimise.mujoco_check(prob, p["values"], quick, floors=floors)
+            check.pop("traces")
+            p |= {"mujoco": check["mujoco"], "mujoco_method": check["mujoco_method"],
+                  "mujoco_terms": optimise.terms(sc, {**check["mujoco"], "status": "ok"}, refs),
+                  "relative_difference": check["relative_difference"],
+                  "objective_metrics_agree_2pct": all(abs(check["relative_difference"][optimise.METRIC_COLUMNS[o.metric]])
+                                                      <= 0.02 for o in sc.objectives)}
+        points.append(p)
+    baselines = {f: optimise.terms(sc, ref, refs) for f, ref in refs.items()}
+    feasible = list({x["key"]: x for x in r.visited if x.get("status") == "ok"}.values())
+    labels = [optimise.objectives_text(o) + (" (/ first reference)" if o.goal != "match" else "")
+              for o in sc.objectives]
+    png = design_plots.front(out / f"{sc.name}_front.png", [optimise.terms(sc, x, refs) for x in feasible],
+                             [p["terms"] for p in points], [p.get("mujoco_terms") for p in points], baselines,
+                             labels=labels, title=f"{prob.name} / {sc.name}: Pareto front ({len(points)} points)")
+    return {"objectives": [optimise.objectives_text(o) for o in sc.objectives],
+            "terms": "f_i as in the scalar objective: minimize v / v_ref1, maximize -v / v_ref1, match |v / target - 1|",
+            "weights": [x["weight"] for x in r.sweep], "sweep": r.sweep, "points": points, "n_points": len(points),
+            "feasible_evaluated": len(feasible), "mujoco_checked": len(checked),
+            "all_checked_agree_2pct": all(p["objective_metrics_agree_2pct"] for p in points if "mujoco" in p),
+            "baselines": baselines, "png": png}
 
 
 def markdown(summary: dict[str, Any]) -> str:
@@ -154,6 +195,19 @@ def markdown(summary: dict[str, Any]) -> str:
                       f"{r['peak_deflection_m'] / base['peak_deflection_m']:.3f} | {r['duration_s'] * 1e6:.1f} us |"
                       if r["status"] == "ok" else f"| {round(100 * r['frequency_error']) or 0:+d} % | {r['status']} |"
                       for r in sc["robustness"]]
+        fr = sc.get("front")
+        if fr:
+            lines += ["", f"Pareto front ({fr['n_points']} non-dominated of {fr['feasible_evaluated']} feasible designs, "
+                      f"weights {', '.join(f'{w:.3g}' for w in fr['weights'])}; {fr['mujoco_checked']} re-simulated in "
+                      f"MuJoCo, all within 2 % on both objectives: {fr['all_checked_agree_2pct']}). Terms f_1 = "
+                      f"{fr['objectives'][0]}, f_2 = {fr['objectives'][1]}; baselines: " + "; ".join(
+                          f"{f} ({t[0]:.4g}, {t[1]:.4g})" for f, t in fr["baselines"].items()) + ".", "",
+                      "| # | " + " | ".join(sc["optimum"]) + " | f_1 | f_2 | f_1, f_2 MuJoCo | F_s,max | peak deflection | "
+                      "residual RMS |", "| --- " * (len(sc["optimum"]) + 7) + "|"]
+            for i, p in enumerate(fr["points"]):
+                vals = " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in p["values"].values())
+                mj = f"{p['mujoco_terms'][0]:.4g}, {p['mujoco_terms'][1]:.4g}" if "mujoco_terms" in p else "-"
+                lines.append(f"| {i} | {vals} | {p['terms'][0]:.4g} | {p['terms'][1]:.4g} | {mj} | {m3(p['fast'])} |")
     v = summary.get("video", {})
     lines += ["", f"Video: {v.get('path') or 'skipped: ' + str(v.get('skipped'))}", ""]
     return "\n".join(lines)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette import progress as progress_bar
+import icsi_pipette.progress
 from icsi_pipette.compare import metrics, nonlinear, numeric
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
@@ -73,7 +73,7 @@ def run(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None = N
     amps = AMPLITUDES[::2] if quick else AMPLITUDES
     fills = ("fig5_empty",) if quick else ("fig5_empty", "fig5_mercury")
     total = len(names) * (1 + len(diameters)) + len(fills) * len(amps) + 1
-    with progress_bar.bar(total, "nonlinear-drag", progress=progress, unit="run") as bar:
+    with icsi_pipette.progress.bar(total, "nonlinear-drag", progress=progress, unit="run") as bar:
         return _run(out_dir, quick=quick, bar=bar)
 
 

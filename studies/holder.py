@@ -55,9 +55,9 @@ def study_cases() -> list[Case]:
 def compute(*, ratios=RATIOS, widths=WIDTHS, shapes=SHAPES, bar=None) -> dict:
     """All the study's numbers and the traces the figures draw (plain lists/arrays).
     bar: a progress bar (icsi_pipette/progress.py) ticked once per stage (STAGES of them)."""
-    from icsi_pipette import progress as progress_bar
+    import icsi_pipette.progress
 
-    bar = bar or progress_bar.bar(None, "", progress=False)
+    bar = bar or icsi_pipette.progress.bar(None, "", progress=False)
     t0 = time.perf_counter()
     m5 = casefile.load("fig5_mercury")
     out: dict = {"cases": {}, "traces": {}}
@@ -120,10 +120,10 @@ def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | Non
           progress: bool | None = None) -> dict:
     """Compute, draw the four PNGs into out_dir (renders/study_plots.py), and write the JSON summary
     (default out_dir/holder_summary.json). progress: a bar over the stages (None: on a terminal only)."""
-    from icsi_pipette import progress as progress_bar
+    import icsi_pipette.progress
     from icsi_pipette.io import atomic_write
 
-    with progress_bar.bar(STAGES + 1, "holder study", progress=progress, unit="stage") as bar:
+    with icsi_pipette.progress.bar(STAGES + 1, "holder study", progress=progress, unit="stage") as bar:
         data = compute(bar=bar)
         m5 = casefile.load("fig5_mercury")
         files = study_plots.holder_figures(data, out_dir, base=m5.base, eta=m5.groups.eta, widths=WIDTHS,

@@ -193,7 +193,7 @@ def write_all(out: str, *, mujoco: bool = True, only: list[str] | None = None,
 def _write_all(out: str, *, mujoco: bool, only: list[str] | None, progress: bool | None) -> dict[str, Any]:
     import pathlib
 
-    from icsi_pipette import progress as progress_bar
+    import icsi_pipette.progress
     from icsi_pipette.errors import PipetteError
     from icsi_pipette.renders import plots
 
@@ -204,7 +204,7 @@ def _write_all(out: str, *, mujoco: bool, only: list[str] | None, progress: bool
     folder = pathlib.Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     files, wall = [], {}
-    with progress_bar.bar(len(chosen), "figures", progress=progress, unit="fig") as bar:
+    with icsi_pipette.progress.bar(len(chosen), "figures", progress=progress, unit="fig") as bar:
         for name in chosen:
             bar.set_postfix_str(name)
             t0 = time.perf_counter()

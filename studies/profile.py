@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette import progress as progress_bar
+import icsi_pipette.progress
 from icsi_pipette.compare import metrics, numeric
 from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
@@ -91,7 +91,7 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False, progress: bool |
 
     L_f = 0 is the empty case itself; the limits are checked against the bundled cases (summary
     "limits"). Writes variant_partial_fill.png. progress: a bar (None: on a terminal only)."""
-    with progress_bar.bar(2 * (3 if quick else 21) + 1, "partial-fill", progress=progress, unit="case") as bar:
+    with icsi_pipette.progress.bar(2 * (3 if quick else 21) + 1, "partial-fill", progress=progress, unit="case") as bar:
         return _partial_fill(out_dir, quick=quick, bar=bar)
 
 
@@ -130,7 +130,7 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None =
     """Tip outer diameter Do_tip / Do from 1 down to 0.4 (Di / Do = 0.8 kept), empty and mercury,
     free tip in liquid (fig5) and spring tip (fig6). Writes variant_taper.png. progress: a bar
     (None: on a terminal only)."""
-    with progress_bar.bar(4 * (3 if quick else 13) + 1, "taper", progress=progress, unit="case") as bar:
+    with icsi_pipette.progress.bar(4 * (3 if quick else 13) + 1, "taper", progress=progress, unit="case") as bar:
         return _taper(out_dir, quick=quick, bar=bar)
 
 

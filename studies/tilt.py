@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from icsi_pipette import progress as progress_bar
+import icsi_pipette.progress
 from icsi_pipette.compare import analytic, tilt
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
@@ -71,7 +71,7 @@ def compute(*, quick: bool = False, progress: bool | None = None) -> dict[str, A
     fills = FILLS[:1] if quick else FILLS
     alphas = (0.0, 60.0) if quick else ALPHAS
     ratios = (5.0,) if quick else RATIOS
-    with progress_bar.bar(len(fills) * (len(ratios) * len(alphas) + 1), "tilt", progress=progress,
+    with icsi_pipette.progress.bar(len(fills) * (len(ratios) * len(alphas) + 1), "tilt", progress=progress,
                           unit="run") as bar:
         return _compute(fills, alphas, ratios, QUICK_OUTPUT if quick else None, bar)
 

@@ -21,7 +21,7 @@ from icsi_pipette.compare import numeric
 from icsi_pipette.errors import CaseError, PipetteError
 from icsi_pipette.models import casefile, spectrum
 from icsi_pipette.models.params import Case, Groups
-from icsi_pipette.sim import calibration, chain_design, euler
+from icsi_pipette.sim import calibration, chain_design, euler, replica
 
 CASES = ["fig4_mercury", "fig5_mercury", "fig6_mercury", "fig4_empty", "fig5_empty", "fig6_empty"]
 
@@ -140,11 +140,11 @@ def test_linear_replica_trace_meets_goal():
     cs = casefile.load("fig4_mercury")
     ref = analytic.trace(cs)
     c = calibration.calibrate(cs.groups, 12, 0.002)
-    tip = calibration.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    tip = replica.euler_tip(c, cs.groups, cs.base, ref.t_star)
     e_max = np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max()
     assert e_max < 0.01
     plain = calibration.calibrate(cs.groups, 12, 0.002, method="plain")
-    e_plain = np.abs(calibration.euler_tip(plain, cs.groups, cs.base, ref.t_star) - ref.w_star).max() / np.abs(ref.w_star).max()
+    e_plain = np.abs(replica.euler_tip(plain, cs.groups, cs.base, ref.t_star) - ref.w_star).max() / np.abs(ref.w_star).max()
     assert e_plain > 0.2
 
 
@@ -169,7 +169,7 @@ _DT_AUTO_16 = {"fig4_mercury": 1e-3, "fig5_mercury": 1e-3, "fig6_mercury": 1e-3,
 
 def _replica_error(cs, ref, dt: float, **kw) -> float:
     c = calibration.calibrate(cs.groups, 16, dt, **kw)
-    tip = calibration.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    tip = replica.euler_tip(c, cs.groups, cs.base, ref.t_star)
     return float(np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max())
 
 
@@ -313,5 +313,5 @@ def test_heavy_drag_participation_weights():
 
 def _replica_error_n(cs, ref, n: int) -> float:
     c = calibration.calibrate(cs.groups, n, chain_design.design(cs, segments=n).timestep)
-    tip = calibration.euler_tip(c, cs.groups, cs.base, ref.t_star)
+    tip = replica.euler_tip(c, cs.groups, cs.base, ref.t_star)
     return float(np.abs(tip - ref.w_star).max() / np.abs(ref.w_star).max())

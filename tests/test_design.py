@@ -127,6 +127,37 @@ BAD = [
     (PROBLEM.replace('references = ["mercury", "empty"]', 'references = ["gold"]'), "problem.references"),
     (PROBLEM.replace("[[objective]]", "[[objective]]\nweight = 0"), "objective[0].weight: 0 is out of range"),
     ("[problem\n", "not valid TOML"),
+    # a Pareto front (front = true)
+    (PROBLEM.replace("residual_periods = 1.0", "residual_periods = 1.0\nfront = true"),
+     "problem.front: a front needs exactly two objectives, got 1"),
+    (PROBLEM.replace("residual_periods = 1.0", "residual_periods = 1.0\nfront = 1"), "problem.front: must be true or false"),
+    (PROBLEM.replace("residual_periods = 1.0", "residual_periods = 1.0\nfront = true") +
+     '[[objective]]\nmetric = "residual_rms"\ngoal = "minimize"\nweight = 2.0\n',
+     "objective[1].weight: not with front = true"),
+    (PROBLEM.replace("residual_periods = 1.0", "residual_periods = 1.0\nfront = true") +
+     '[[objective]]\nmetric = "peak_deflection"\ngoal = "match"\ntarget = TARGET\n',
+     "problem.front: the two objectives are the same"),
+    (PROBLEM.replace("residual_periods = 1.0", "residual_periods = 1.0\nfront = true").replace("[[objective]]", "[[scenario]]\nname = 'a'\n[[scenario.objective]]"),
+     "problem.front: only with plain [[objective]] tables"),
+    (PROBLEM.replace("[[objective]]", "[[scenario]]\nname = 'a'\nfront = true\n[[scenario.objective]]"),
+     "scenario[0].front: a front needs exactly two objectives"),
+    (PROBLEM.replace("seed = 3", "seed = 3\nfront_weights = 1"), "optimizer.front_weights: must be a whole number from 2"),
+    # a custom pulse train
+    (PROBLEM.replace('key = "medium.damping"\nbounds = [0.005, 0.05]', 'key = "drive.train.t1"\nbounds = [0.0, 1e-4]'),
+     'drive.train: impulse 2 needs its weight drive.train.a1'),
+    (PROBLEM.replace('key = "medium.damping"\nbounds = [0.005, 0.05]', 'key = "drive.train.t1"\nbounds = [0.0, 1e-4]')
+     .replace("[[objective]]", "[drive]\ntrain_amplitudes = [1.0]\n[[objective]]"),
+     'drive.train: train keys need drive.shaper = "custom"'),
+    (PROBLEM.replace("[[objective]]", "[drive]\nshaper = 'custom'\n[[objective]]"), "drive.shaper: custom needs a train"),
+    (PROBLEM.replace("[[objective]]", "[drive]\nshaper = 'custom'\ntrain_times = [1e-4]\ntrain_amplitudes = [-1.0]\n[[objective]]"),
+     "drive: train.a1: -1 is out of range"),
+    (PROBLEM.replace("[[objective]]", "[drive]\nshaper = 'custom'\ntrain_times = [1e-4, 1e-4, 1e-4, 1e-4]\n[[objective]]"),
+     "drive.train_times: must be a list of 1 to 3 numbers"),
+    (PROBLEM.replace('key = "medium.damping"\nbounds = [0.005, 0.05]', 'key = "drive.train.t1"\nbounds = [0.0, 1.0]'),
+     "drive: train.t1: 1 is out of range"),
+    (PROBLEM.replace('key = "medium.damping"', 'key = "drive.train.t4"'), "'drive.train.t4': unknown drive key"),
+    (PROBLEM.replace("[[objective]]", "[drive]\nshaper = 'custom'\ntrain_times = [1e-4, 2e-4]\n"
+                     "train_amplitudes = [1.0]\n[[objective]]"), "impulse 3 needs its weight drive.train.a2"),
 ]
 
 
@@ -187,3 +218,145 @@ def test_nelder_mead_with_restarts_finds_the_known_optimum(tmp_path):
                  .replace("tol = 0", "tol = 1e-9"), target=target)
     s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
     assert s["scenarios"]["main"]["optimum"]["medium.damping"] == pytest.approx(0.0173, rel=1e-6)
+
+
+FRONT = """
+[problem]
+name = "front"
+base = "small.toml"
+references = ["mercury", "empty"]
+residual_periods = 1.0
+front = true
+[[variable]]
+key = "medium.damping"
+bounds = [0.005, 0.05]
+[[objective]]
+metric = "peak_deflection"
+goal = "match"
+target = TARGET
+[[objective]]
+metric = "residual_rms"
+goal = "minimize"
+[optimizer]
+seed = 3
+popsize = 5
+maxiter = 6
+front_weights = 6
+front_mujoco = 4
+"""
+
+
+def test_front_of_a_known_trade_off_matches_the_grid_front(tmp_path):
+    """Damping c: matching the deflection at c* = 0.0173 against a residual that falls with c. The true
+    front is the curve (f_1(c), f_2(c)) for c in [c*, 0.05]; computed here on a grid of c independently
+    of sim/optimise.py (ip.trace, the module's own non-dominated filter not used)."""
+    from icsi_pipette.studies import design
+
+    write(tmp_path)
+    target = peak_deflection(tmp_path, 0.0173)
+    path = write(tmp_path, problem=FRONT, target=target)
+    case = ip.load_case(tmp_path / "small.toml")
+
+    def terms(c):  # |d / target - 1| and the residual RMS [m] (its last period), from the analytic trace
+        tr = ip.trace(case.replace({"medium.damping": c}), "analytic")
+        last = tr.t_star >= tr.t_star[-1] - 1.0 - 1e-12
+        return (abs(np.max(np.abs(tr.w_star - tr.base_star)) * 12e-6 / target - 1),
+                math.sqrt(np.mean(tr.w_star[last] ** 2)) * 12e-6)
+
+    grid = np.linspace(0.005, 0.05, 121)
+    f = np.array([terms(c) for c in grid])
+    merc = f[np.argmin(abs(grid - 0.025))][1]  # the first reference (mercury, c = 0.025): the residual's scale
+    f[:, 1] /= merc
+    nd = np.array([not np.any((f[:, 0] <= a) & (f[:, 1] <= b) & ((f[:, 0] < a) | (f[:, 1] < b))) for a, b in f])
+    assert grid[nd].min() == pytest.approx(0.0173, abs=grid[1] - grid[0]) and grid[nd].max() == 0.05
+
+    s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
+    fr = s["scenarios"]["main"]["front"]
+    pts = np.array([p["terms"] for p in fr["points"]])
+    cs = np.array([p["values"]["medium.damping"] for p in fr["points"]])
+    assert len(pts) >= 10 and fr["weights"] == pytest.approx(np.linspace(0, 1, 6).tolist())
+    # non-dominated among themselves, and on the grid's Pareto set (c in [c*, 0.05], to one grid step)
+    for a, b in pts:
+        assert not np.any((pts[:, 0] <= a) & (pts[:, 1] <= b) & ((pts[:, 0] < a) | (pts[:, 1] < b)))
+    assert cs.min() >= 0.0173 - (grid[1] - grid[0]) and cs.max() <= 0.05
+    # on the independent front: each point's terms are those computed independently at its c (to the
+    # solvers' round-off; the same analytic solution), so with c in the grid's Pareto set it lies on the front
+    for (a, b), c in zip(pts, cs):
+        fa, fb = terms(c)
+        assert a == pytest.approx(fa, rel=1e-9, abs=1e-12) and b == pytest.approx(fb / merc, rel=1e-9)
+    # and it spans the front: the ends reached to the budget's resolution (the w = 0 and w = 1 runs are
+    # 6-generation DEs of 5 designs: they place c to a few % of the box), no hole wider than a fifth of it
+    width = 0.05 - grid[nd].min()
+    assert cs.min() <= grid[nd].min() + 0.05 * width and cs.max() >= 0.05 - 0.05 * width
+    assert np.max(np.diff(np.sort(cs))) < 0.2 * width
+    # MuJoCo + holder on the (evenly spaced) checked points, both values written; the plot and the CSV flag
+    checked = [p for p in fr["points"] if "mujoco" in p]
+    assert len(checked) == fr["mujoco_checked"] == 4 and fr["all_checked_agree_2pct"]
+    assert (tmp_path / "o" / "main_front.png").is_file() and set(fr["baselines"]) == {"mercury", "empty"}
+    head, *rows = (tmp_path / "o" / "front.csv").read_text().splitlines()
+    assert "front_main" in head and sum(r.endswith("True") for r in rows) == len(pts)
+    assert s["scenarios"]["main"]["optimum"]["medium.damping"] in cs.tolist()
+
+
+TRAIN = """
+[problem]
+name = "train"
+base = "small.toml"
+references = ["mercury", "empty"]
+residual_periods = 1.0
+[drive]
+shaper = "custom"
+[[variable]]
+key = "drive.train.t1"
+bounds = [0.0, 1.5e-4]
+[[variable]]
+key = "drive.train.a1"
+bounds = [0.0, 2.0]
+[constraints]
+max_stroke_duration = 1.2e-4
+[[objective]]
+metric = "residual_rms"
+goal = "minimize"
+[optimizer]
+method = "nelder_mead"
+seed = 4
+popsize = 6
+restarts = 1
+maxiter = 10
+tol = 1e-7
+"""
+
+
+def test_two_impulse_train_optimised_for_residual_recovers_zv(tmp_path):
+    """A free 2-impulse train (t1 [s], weight a1 relative to the first) minimising the tip's residual on
+    the holder of f_h = 6 kHz, eps_h = 1000/s (zeta = 0.0265): the ZV shaper, t2 = T_d/2 = 83.33 us and
+    A_2/A_1 = K = exp(-zeta pi / sqrt(1 - zeta^2)) = 0.9200. Tolerances: the times are rounded to the
+    output grid (dt = 3/600/6000 s = 0.83 us), so t1 within half a step; the weight within 0.2 %: the
+    pipette's own modes leave a residue ~1e-9 m at the ZV optimum against a slope of ~2e-8 m per 1 % of
+    a1 (measured), which moves the minimum by < 0.1 %."""
+    from icsi_pipette.models import shaping
+    from icsi_pipette.studies import design
+
+    path = write(tmp_path, problem=TRAIN)
+    zeta = 1000 / math.hypot(2 * math.pi * 6000, 1000)
+    zv = shaping.zv(1.0, zeta)  # times in units of 1/omega_n
+    k = zv.amplitudes[1] / zv.amplitudes[0]
+    t2 = zv.times[1] / math.hypot(2 * math.pi * 6000, 1000)
+    assert t2 == pytest.approx(0.5 / 6000, rel=1e-12)
+    s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
+    sc = s["scenarios"]["main"]
+    best = sc["optimum"]
+    assert best["drive.train.t1"] == pytest.approx(t2, abs=0.5 * 3 / 600 / 6000)
+    assert best["drive.train.a1"] == pytest.approx(k, rel=2e-3)
+    assert sc["stroke"]["shaper_amplitudes"] == pytest.approx(zv.amplitudes, rel=1e-3)
+    assert sc["stroke"]["shaper_times_s"] == pytest.approx([0.0, t2], abs=1e-12)  # on the grid: 100 steps
+    assert sc["fast"]["residual_rms_m"] < 1e-3 * s["references"]["mercury"]["residual_rms_m"]
+    # the MuJoCo check drove the live holder through pulse_train with the same train: the residual cancelled
+    assert sc["mujoco_method"] == "holder" and sc["mujoco"]["residual_rms_m"] < 2e-3 * s["references"]["mercury"]["residual_rms_m"]
+    assert sc["objective_metrics_agree_2pct"]
+    # the stroke constraint applies to the train: t1 = 130 us > 120 us is infeasible
+    from icsi_pipette.sim import optimise
+
+    row = optimise.evaluate({"index": 0, "key": "k", "problem": problems.load(path), "values": {
+        "drive.train.t1": 1.3e-4, "drive.train.a1": 1.0}})
+    assert row["status"].startswith("infeasible: max_stroke_duration")

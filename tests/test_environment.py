@@ -25,8 +25,7 @@ from dm_env import test_utils
 from icsi_pipette.errors import PipetteError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
-from icsi_pipette.sim import chain_design, environment, run
-from icsi_pipette.sim import holder
+from icsi_pipette.sim import chain_design, environment, holder, run
 
 SHORT = {"output.periods": 0.5, "output.samples": 51}
 

@@ -1,0 +1,130 @@
+"""Typed, range-checked reading and dotted-key editing of parsed TOML tables (case, sweep and
+problem files alike): every bad value is one CaseError line naming the table, the key and the range."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import tomllib
+from typing import Any
+
+from icsi_pipette.errors import CaseError
+
+
+class Table:
+    """Typed, range-checked access to one TOML table; remembers which keys were read."""
+
+    def __init__(self, name: str, data: Any, where: str):
+        if not isinstance(data, dict):
+            raise CaseError(f"{where}: [{name}] must be a table")
+        self.name, self.data, self.where, self.used = name, data, where, set()
+
+    def _fail(self, key: str, msg: str) -> CaseError:
+        return CaseError(f"{self.where}: {self.name}.{key}: {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def number(self, key: str, default: float | None = None, *, lo: float | None = None,
+               lo_open: bool = False, hi: float | None = None, required: bool = False) -> float | None:
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise self._fail(key, f"missing (required; {range_text(lo, lo_open, hi)})")
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self._fail(key, f"must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self._fail(key, f"must be finite, got {v}")
+        if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
+            raise self._fail(key, f"{v:g} is out of range ({range_text(lo, lo_open, hi)})")
+        return v
+
+    def integer(self, key: str, default: int | None, *, lo: int, hi: int) -> int | None:
+        self.used.add(key)
+        if key not in self.data:
+            return default
+        v = self.data[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self._fail(key, f"must be a whole number, got {v!r}")
+        if not lo <= v <= hi:
+            raise self._fail(key, f"{v} is out of range ({lo} to {hi})")
+        return v
+
+    def choice(self, key: str, options: tuple[str, ...], default: str | None = None) -> str:
+        self.used.add(key)
+        v = self.data.get(key, default)
+        if v is None:
+            raise self._fail(key, f"missing (one of {', '.join(options)})")
+        if v not in options:
+            raise self._fail(key, f"{v!r} is not one of {', '.join(options)}")
+        return v
+
+    def boolean(self, key: str, default: bool) -> bool:
+        self.used.add(key)
+        v = self.data.get(key, default)
+        if not isinstance(v, bool):
+            raise self._fail(key, f"must be true or false, got {v!r}")
+        return v
+
+    def string(self, key: str) -> str | None:
+        self.used.add(key)
+        v = self.data.get(key)
+        if v is not None and not isinstance(v, str):
+            raise self._fail(key, f"must be a string, got {v!r}")
+        return v
+
+    def sub(self, key: str) -> "Table | None":
+        self.used.add(key)
+        return Table(f"{self.name}.{key}", self.data[key], self.where) if key in self.data else None
+
+    def done(self) -> None:
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            raise self._fail(extra[0], "unknown key")
+
+
+def range_text(lo: float | None, lo_open: bool, hi: float | None) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}")
+    return "accepted: " + (" and ".join(parts) if parts else "any finite number")
+
+
+def read_toml(path: pathlib.Path) -> dict[str, Any]:
+    """Parse a TOML file; a syntax or read error is one CaseError line naming the file."""
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{path}: not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise CaseError(f"{path}: cannot read: {e}") from None
+
+
+def assign(data: dict[str, Any], path: str, value: Any, where: str) -> None:
+    """Set the dotted key `path` of a parsed case (or sweep) mapping, creating tables on the way."""
+    *tables, key = path.split(".")
+    node = data
+    for i, t in enumerate(tables):
+        node = node.setdefault(t, {})
+        if not isinstance(node, dict):
+            raise CaseError(f"{where}: {'.'.join(tables[:i + 1])} is a value in the base case, not a table")
+    if isinstance(node.get(key), dict) and not isinstance(value, dict):
+        raise CaseError(f"{where}: is a table in the base case; set one of its keys")
+    node[key] = value
+
+
+def unset(data: dict[str, Any], path: str, where: str) -> None:
+    """Delete the dotted key `path` of a parsed mapping (an error if it is not there)."""
+    *tables, key = path.split(".")
+    node = data
+    for t in tables:
+        node = node.get(t) if isinstance(node, dict) else None
+    if not isinstance(node, dict) or key not in node:
+        raise CaseError(f"{where}: not in the base case")
+    del node[key]
+
