@@ -35,7 +35,8 @@ GOALS = ("minimize", "maximize", "match")
 TRAIN_KEYS = tuple(f"drive.train.{x}{i}" for i in range(1, shaping.MAX_IMPULSES) for x in "ta")
 TRAIN_MAX_WEIGHT = 100.0
 DRIVE_KEYS = ("drive.shaper", "drive.frequency_error", "drive.tolerance", *TRAIN_KEYS)
-FRONT_WEIGHTS = (2, 50)  # accepted number of weights of a front's weighted-sum sweep
+FRONT_WEIGHTS = (2, 50)  # accepted number of runs of a front's sweep (weights or epsilons, with the anchors)
+FRONT_METHODS = ("epsilon", "weighted_sum")
 # holder keys a variable may set (SI): the fast solver maps them onto the prescribed base (sim/optimise.py)
 HOLDER_KEYS = ("holder.frequency", "holder.decay_rate", "holder.mass", "holder.coupling")
 METHODS = ("differential_evolution", "nelder_mead")
@@ -110,6 +111,7 @@ class Optimizer:
     samples: int | None = None  # output.samples override (the fast solver's grid)
     front_weights: int = 8  # a front scenario: weights w = 0..1 of the sweep (1 - w) f_1 + w f_2
     front_mujoco: int = 30  # a front scenario: at most this many front points re-simulated in MuJoCo
+    front_method: str = "epsilon"  # a front scenario's sweep: epsilon | weighted_sum (sim/optimise.py)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -426,4 +428,11 @@ def _optimizer(where: str, field: str, o: Any, default: Optimizer) -> Optimizer:
                      front_weights=_integer(where, f"{field}.front_weights",
                                             o.get("front_weights", default.front_weights), *FRONT_WEIGHTS),
                      front_mujoco=_integer(where, f"{field}.front_mujoco", o.get("front_mujoco", default.front_mujoco),
-                                           2, 1000))
+                                           2, 1000),
+                     front_method=_front_method(where, field, o.get("front_method", default.front_method)))
+
+
+def _front_method(where: str, field: str, v: Any) -> str:
+    if v not in FRONT_METHODS:
+        raise _fail(where, f"{field}.front_method", f"{v!r} is not one of {', '.join(FRONT_METHODS)}")
+    return v

@@ -185,10 +185,15 @@ def terms(scenario: Scenario, row: dict, refs: dict[str, dict]) -> list[float]:
     return [float(x) for x in out]
 
 
-def non_dominated(points) -> list[int]:
+FRONT_RESOLUTION = 1e-9  # terms (dimensionless, O(1)) equal to this are equal: a residual a shaper cancels
+#                          to round-off (1e-21 m / 3e-6 m) must not rank designs by their round-off
+
+
+def non_dominated(points, resolution: float = FRONT_RESOLUTION) -> list[int]:
     """Indices of the non-dominated points of (n, 2) objectives to minimise, in increasing f_1: no other
-    point is <= in both and < in one. Of equal points the first is kept."""
+    point is <= in both and < in one, compared to `resolution`. Of equal points the first is kept."""
     pts = np.asarray(points, float).reshape(-1, 2)
+    pts = np.round(pts / resolution) * resolution if resolution > 0 else pts
     keep, best2 = [], math.inf
     for i in np.lexsort((np.arange(len(pts)), pts[:, 1], pts[:, 0])):
         if pts[i, 1] < best2:
@@ -279,9 +284,11 @@ class ScenarioResult:
     sweep: list[dict] | None = None  # a front scenario: each weight's optimum
 
 
-def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> ScenarioResult:
+def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict],
+             score_row: Callable[[dict], float] | None = None) -> ScenarioResult:
     """One scenario on the evaluator: scipy differential evolution (fixed seed, polish off, integral
-    choice variables) or Nelder-Mead from the best points of a Latin-hypercube sample."""
+    choice variables) or Nelder-Mead from the best points of a Latin-hypercube sample. score_row: the
+    scalar of a row (default the scenario's `objective`; a front's sweep passes its own)."""
     from scipy.optimize import differential_evolution, minimize
     from scipy.stats import qmc
 
@@ -294,7 +301,7 @@ def optimise(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> Scenar
     visited: list[dict] = []
 
     def score(row: dict) -> float:
-        f = objective(scenario, row, refs)
+        f = score_row(row) if score_row is not None else objective(scenario, row, refs)
         history.append(f)
         visited.append(row)
         if f < best[0]:
@@ -330,26 +337,50 @@ def sweep_weights(n: int) -> list[float]:
 
 
 def optimise_front(ev: Evaluator, scenario: Scenario, refs: dict[str, dict]) -> ScenarioResult:
-    """The Pareto front of a scenario's two objectives: the scalar optimiser (same method, seed and
-    settings) on (1 - w) f_1 + w f_2 for each weight of `sweep_weights`, the non-dominated set then
-    filtered from every feasible design the sweep evaluated (so points between the weights' optima, and
-    on non-convex parts of the front that no weighted sum reaches, are kept too). The scenario's optimum
-    is the front point of least f_1 + f_2 (equal weights), its history that sum over the whole sweep."""
+    """The Pareto front of a scenario's two objectives (terms f_1, f_2), a sweep of the scalar optimiser
+    (same method, seed and settings), n = front_weights runs:
+    - "epsilon" (the default): the two anchors (min f_1, then min f_2), then min f_2 subject to
+      f_1 <= eps for n - 2 values of eps evenly between the anchors' f_1 (an exact penalty, 1e3 x the
+      anchors' slope |df_2 / df_1|, on the excess): reaches non-convex parts of the front too;
+    - "weighted_sum": (1 - w) f_1 + w f_2 for w = 0..1 (`sweep_weights`): the convex hull only.
+    The non-dominated set is then filtered from every feasible design the sweep evaluated (points
+    between the runs' optima are kept). The scenario's optimum is the front point of least f_1 + f_2
+    (equal weights), its history that sum over the whole sweep."""
     o1, o2 = scenario.objectives
+    opt = ev.problem.settings(ev.quick)
     sweep, visited = [], []
-    for w in sweep_weights(ev.problem.settings(ev.quick).front_weights):
+
+    def run(label: dict, score_row=None, w: float = 0.5) -> dict:
         sc = dataclasses.replace(scenario, objectives=(dataclasses.replace(o1, weight=1.0 - w),
                                                        dataclasses.replace(o2, weight=w)), front=False)
-        r = optimise(ev, sc, refs)
-        visited += r.visited
-        sweep.append({"weight": w, "key": r.best["key"], "objective": r.best_objective,
-                      "terms": terms(scenario, r.best, refs) if r.best.get("status") == "ok" else None})
+        r = optimise(ev, sc, refs, score_row)
+        visited.extend(r.visited)
+        ok = r.best.get("status") == "ok"
+        sweep.append({**label, "key": r.best["key"], "objective": r.best_objective,
+                      "terms": terms(scenario, r.best, refs) if ok else None})
+        return sweep[-1]
+
+    if opt.front_method == "weighted_sum":
+        for w in sweep_weights(opt.front_weights):
+            run({"weight": w}, w=w)
+    else:
+        a, b = run({"anchor": "min f_1"}, w=0.0), run({"anchor": "min f_2"}, w=1.0)
+        if a["terms"] and b["terms"] and b["terms"][0] > a["terms"][0]:
+            lo, hi = a["terms"][0], b["terms"][0]
+            slope = 1e3 * max(abs(a["terms"][1] - b["terms"][1]), 1e-12) / (hi - lo)
+            for eps in np.linspace(lo, hi, opt.front_weights)[1:-1]:
+                def constrained(row, eps=float(eps)):
+                    if row.get("status") != "ok":
+                        return PENALTY + float(row.get("violation", 1.0))
+                    f1, f2 = terms(scenario, row, refs)
+                    return f2 + slope * max(0.0, f1 - eps)
+                run({"epsilon": float(eps)}, constrained)
     unique = list({r["key"]: r for r in visited if r.get("status") == "ok"}.values())
     front = [unique[i] for i in non_dominated([terms(scenario, r, refs) for r in unique])]
     history = [objective(scenario, r, refs) for r in visited]
     i = int(np.argmin(history))
     return ScenarioResult(scenario=scenario, best=visited[i], best_objective=history[i], history=history,
-                          evaluations=len(history), message=f"weighted-sum sweep, {len(sweep)} weights: "
+                          evaluations=len(history), message=f"{opt.front_method} sweep, {len(sweep)} runs: "
                           f"{len(front)} non-dominated of {len(unique)} feasible designs", visited=visited,
                           front=front, sweep=sweep)
 

@@ -147,7 +147,7 @@ def _front(prob, r, refs: dict, keys: list[str], quick: bool, floors: dict, out:
                              labels=labels, title=f"{prob.name} / {sc.name}: Pareto front ({len(points)} points)")
     return {"objectives": [optimise.objectives_text(o) for o in sc.objectives],
             "terms": "f_i as in the scalar objective: minimize v / v_ref1, maximize -v / v_ref1, match |v / target - 1|",
-            "weights": [x["weight"] for x in r.sweep], "sweep": r.sweep, "points": points, "n_points": len(points),
+            "method": prob.settings(quick).front_method, "sweep": r.sweep, "points": points, "n_points": len(points),
             "feasible_evaluated": len(feasible), "mujoco_checked": len(checked),
             "all_checked_agree_2pct": all(p["objective_metrics_agree_2pct"] for p in points if "mujoco" in p),
             "baselines": baselines, "png": png}
@@ -198,7 +198,7 @@ def markdown(summary: dict[str, Any]) -> str:
         fr = sc.get("front")
         if fr:
             lines += ["", f"Pareto front ({fr['n_points']} non-dominated of {fr['feasible_evaluated']} feasible designs, "
-                      f"weights {', '.join(f'{w:.3g}' for w in fr['weights'])}; {fr['mujoco_checked']} re-simulated in "
+                      f"{fr['method']} sweep of {len(fr['sweep'])} runs; {fr['mujoco_checked']} re-simulated in "
                       f"MuJoCo, all within 2 % on both objectives: {fr['all_checked_agree_2pct']}). Terms f_1 = "
                       f"{fr['objectives'][0]}, f_2 = {fr['objectives'][1]}; baselines: " + "; ".join(
                           f"{f} ({t[0]:.4g}, {t[1]:.4g})" for f, t in fr["baselines"].items()) + ".", "",

@@ -142,6 +142,7 @@ BAD = [
     (PROBLEM.replace("[[objective]]", "[[scenario]]\nname = 'a'\nfront = true\n[[scenario.objective]]"),
      "scenario[0].front: a front needs exactly two objectives"),
     (PROBLEM.replace("seed = 3", "seed = 3\nfront_weights = 1"), "optimizer.front_weights: must be a whole number from 2"),
+    (PROBLEM.replace("seed = 3", "seed = 3\nfront_method = 'nsga'"), "optimizer.front_method: 'nsga' is not one of"),
     # a custom pulse train
     (PROBLEM.replace('key = "medium.damping"\nbounds = [0.005, 0.05]', 'key = "drive.train.t1"\nbounds = [0.0, 1e-4]'),
      'drive.train: impulse 2 needs its weight drive.train.a1'),
@@ -265,7 +266,7 @@ def test_front_of_a_known_trade_off_matches_the_grid_front(tmp_path):
 
     grid = np.linspace(0.005, 0.05, 121)
     f = np.array([terms(c) for c in grid])
-    merc = f[np.argmin(abs(grid - 0.025))][1]  # the first reference (mercury, c = 0.025): the residual's scale
+    merc = terms(0.025)[1]  # the first reference (the base: mercury, c = 0.025): the residual's scale
     f[:, 1] /= merc
     nd = np.array([not np.any((f[:, 0] <= a) & (f[:, 1] <= b) & ((f[:, 0] < a) | (f[:, 1] < b))) for a, b in f])
     assert grid[nd].min() == pytest.approx(0.0173, abs=grid[1] - grid[0]) and grid[nd].max() == 0.05
@@ -274,27 +275,29 @@ def test_front_of_a_known_trade_off_matches_the_grid_front(tmp_path):
     fr = s["scenarios"]["main"]["front"]
     pts = np.array([p["terms"] for p in fr["points"]])
     cs = np.array([p["values"]["medium.damping"] for p in fr["points"]])
-    assert len(pts) >= 10 and fr["weights"] == pytest.approx(np.linspace(0, 1, 6).tolist())
-    # non-dominated among themselves, and on the grid's Pareto set (c in [c*, 0.05], to one grid step)
+    assert len(pts) >= 10 and len(fr["sweep"]) == 6 and fr["method"] == "epsilon"
+    # non-dominated among themselves
     for a, b in pts:
         assert not np.any((pts[:, 0] <= a) & (pts[:, 1] <= b) & ((pts[:, 0] < a) | (pts[:, 1] < b)))
-    assert cs.min() >= 0.0173 - (grid[1] - grid[0]) and cs.max() <= 0.05
     # on the independent front: each point's terms are those computed independently at its c (to the
-    # solvers' round-off; the same analytic solution), so with c in the grid's Pareto set it lies on the front
+    # solvers' round-off: the same analytic solution) ...
     for (a, b), c in zip(pts, cs):
         fa, fb = terms(c)
         assert a == pytest.approx(fa, rel=1e-9, abs=1e-12) and b == pytest.approx(fb / merc, rel=1e-9)
-    # and it spans the front: the ends reached to the budget's resolution (the w = 0 and w = 1 runs are
-    # 6-generation DEs of 5 designs: they place c to a few % of the box), no hole wider than a fifth of it
-    width = 0.05 - grid[nd].min()
-    assert cs.min() <= grid[nd].min() + 0.05 * width and cs.max() >= 0.05 - 0.05 * width
-    assert np.max(np.diff(np.sort(cs))) < 0.2 * width
+    # ... and its c in the grid's Pareto set (here [c*, 0.0341] and c -> 0.05: the deflection term peaks
+    # at c = 0.038, so the designs between are dominated by c = 0.05) to within one grid step h, the
+    # grid's resolution of that set; both ways: every grid-front c has a front point within a tenth of
+    # the set's extent (what a 6-run sweep of 5 x 7 designs each samples)
+    h, pareto = grid[1] - grid[0], grid[nd]
+    assert pareto.min() == pytest.approx(0.0173, abs=h) and pareto.max() == 0.05
+    assert np.max(np.min(np.abs(cs[:, None] - pareto[None, :]), axis=1)) <= h + 1e-12
+    assert np.max(np.min(np.abs(pareto[:, None] - cs[None, :]), axis=1)) < 0.1 * (pareto.max() - pareto.min())
     # MuJoCo + holder on the (evenly spaced) checked points, both values written; the plot and the CSV flag
     checked = [p for p in fr["points"] if "mujoco" in p]
     assert len(checked) == fr["mujoco_checked"] == 4 and fr["all_checked_agree_2pct"]
     assert (tmp_path / "o" / "main_front.png").is_file() and set(fr["baselines"]) == {"mercury", "empty"}
     head, *rows = (tmp_path / "o" / "front.csv").read_text().splitlines()
-    assert "front_main" in head and sum(r.endswith("True") for r in rows) == len(pts)
+    assert "front_main" in head and sum(r.endswith(",true") for r in rows) == len(pts)
     assert s["scenarios"]["main"]["optimum"]["medium.damping"] in cs.tolist()
 
 
@@ -304,6 +307,8 @@ name = "train"
 base = "small.toml"
 references = ["mercury", "empty"]
 residual_periods = 1.0
+[problem.changes]
+"medium.damping" = 0.05   # the pipette's own ringing gone by the residual window: the holder's is left
 [drive]
 shaper = "custom"
 [[variable]]
@@ -321,9 +326,9 @@ goal = "minimize"
 method = "nelder_mead"
 seed = 4
 popsize = 6
-restarts = 1
-maxiter = 10
-tol = 1e-7
+restarts = 2
+maxiter = 20
+tol = 1e-12
 """
 
 
@@ -331,10 +336,12 @@ def test_two_impulse_train_optimised_for_residual_recovers_zv(tmp_path):
     """A free 2-impulse train (t1 [s], weight a1 relative to the first) minimising the tip's residual on
     the holder of f_h = 6 kHz, eps_h = 1000/s (zeta = 0.0265): the ZV shaper, t2 = T_d/2 = 83.33 us and
     A_2/A_1 = K = exp(-zeta pi / sqrt(1 - zeta^2)) = 0.9200. Tolerances: the times are rounded to the
-    output grid (dt = 3/600/6000 s = 0.83 us), so t1 within half a step; the weight within 0.2 %: the
-    pipette's own modes leave a residue ~1e-9 m at the ZV optimum against a slope of ~2e-8 m per 1 % of
-    a1 (measured), which moves the minimum by < 0.1 %."""
+    output grid (dt = 3/600/6000 s = 0.83 us), so t1 within half a step; the weight within the shift
+    that the pipette's own ringing left in the window, r_p (the residual at the exact ZV train), can
+    cause in the minimum of |holder part + r_p|: r_p / (dr/da1), measured here (x 2 for the slope's
+    linearisation; ~2e-4)."""
     from icsi_pipette.models import shaping
+    from icsi_pipette.sim import optimise
     from icsi_pipette.studies import design
 
     path = write(tmp_path, problem=TRAIN)
@@ -342,21 +349,30 @@ def test_two_impulse_train_optimised_for_residual_recovers_zv(tmp_path):
     zv = shaping.zv(1.0, zeta)  # times in units of 1/omega_n
     k = zv.amplitudes[1] / zv.amplitudes[0]
     t2 = zv.times[1] / math.hypot(2 * math.pi * 6000, 1000)
-    assert t2 == pytest.approx(0.5 / 6000, rel=1e-12)
+    assert t2 == pytest.approx(0.5 / 6000, rel=1e-12) and k == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)))
+    prob = problems.load(path)
+
+    def resid(a1):
+        return optimise.evaluate({"index": 0, "key": "k", "problem": prob, "values": {
+            "drive.train.t1": t2, "drive.train.a1": a1}})["residual_rms_m"]
+
+    r_p = resid(k)
+    tol = 2 * r_p / ((resid(k * 1.01) - r_p) / 0.01)
+    assert tol < 1e-3
     s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
     sc = s["scenarios"]["main"]
     best = sc["optimum"]
     assert best["drive.train.t1"] == pytest.approx(t2, abs=0.5 * 3 / 600 / 6000)
-    assert best["drive.train.a1"] == pytest.approx(k, rel=2e-3)
-    assert sc["stroke"]["shaper_amplitudes"] == pytest.approx(zv.amplitudes, rel=1e-3)
+    assert best["drive.train.a1"] == pytest.approx(k, rel=tol)
+    assert sc["stroke"]["shaper_amplitudes"] == pytest.approx(zv.amplitudes, rel=tol)
     assert sc["stroke"]["shaper_times_s"] == pytest.approx([0.0, t2], abs=1e-12)  # on the grid: 100 steps
     assert sc["fast"]["residual_rms_m"] < 1e-3 * s["references"]["mercury"]["residual_rms_m"]
     # the MuJoCo check drove the live holder through pulse_train with the same train: the residual cancelled
     assert sc["mujoco_method"] == "holder" and sc["mujoco"]["residual_rms_m"] < 2e-3 * s["references"]["mercury"]["residual_rms_m"]
-    assert sc["objective_metrics_agree_2pct"]
+    # (the two differ by ~2e-5 of mercury's residual: the live holder's coupling, at a cancellation to 5e-5)
+    assert abs(sc["mujoco"]["residual_rms_m"] - sc["fast"]["residual_rms_m"]) < 1e-4 * s["references"]["mercury"]["residual_rms_m"]
+    assert abs(sc["relative_difference"]["peak_deflection_m"]) < 0.02
     # the stroke constraint applies to the train: t1 = 130 us > 120 us is infeasible
-    from icsi_pipette.sim import optimise
-
-    row = optimise.evaluate({"index": 0, "key": "k", "problem": problems.load(path), "values": {
+    row = optimise.evaluate({"index": 0, "key": "k", "problem": prob, "values": {
         "drive.train.t1": 1.3e-4, "drive.train.a1": 1.0}})
     assert row["status"].startswith("infeasible: max_stroke_duration")

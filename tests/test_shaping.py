@@ -105,3 +105,21 @@ def test_zv_on_the_holder_in_mujoco_cancels_the_shoulder_ringing():
     ref = holder.trace(case)
     late = tr.t_star > 0.6
     assert np.max(np.abs(tr.base_star[late])) < 2e-3 * np.max(np.abs(ref.base_star[late]))
+
+
+def test_custom_train_normalises_sorts_and_reproduces_zv():
+    """The general train of `pipette design` (drive.shaper = custom): weights normalised to sum 1 (the
+    axial impulse kept), impulses sorted by time; ZV's own times and weights give ZV's zero residual."""
+    zeta = 0.0265165
+    zv = shaping.zv(W0, zeta)
+    s = shaping.custom(zv.times, [1.0, zv.amplitudes[1] / zv.amplitudes[0]])
+    assert s.kind == "custom" and s.amplitudes == pytest.approx(zv.amplitudes, rel=1e-14)
+    assert residual_amplitude(s.times, s.amplitudes, W0, zeta) < 1e-13
+    s = shaping.custom([0.0, 0.9, 0.3], [2.0, 1.0, 1.0])
+    assert s.times == (0.0, 0.3, 0.9) and s.amplitudes == pytest.approx((0.5, 0.25, 0.25)) and s.duration == 0.9
+    for times, weights in (([0.0, -0.1], [1, 1]), ([0.1, 0.2], [1, 1]), ([0.0, 0.1], [1, -1]), ([0.0] * 5, [1] * 5),
+                           ([0.0, 0.1], [1.0])):
+        with pytest.raises(Exception, match="custom train"):
+            shaping.custom(times, weights)
+    with pytest.raises(Exception, match="custom"):
+        shaping.design("custom", W0, zeta)
