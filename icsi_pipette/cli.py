@@ -256,6 +256,14 @@ def cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _executor_options(s: argparse.ArgumentParser) -> None:
+    """--workers N | --scheduler ADDR: where sweep and design points run (sim/executors.py)."""
+    par = s.add_mutually_exclusive_group()
+    par.add_argument("--workers", type=_positive_int, default=1,
+                     help="processes on this machine (default %(default)s: serial)")
+    par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pipette", description="Vibration of the piezo-ICSI micropipette tip. "
                                 "Results are scaled: t* = f0 t, w* = w / a0, x* = x / L (SI columns beside them).")
@@ -299,10 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("sweep", nargs="+", help="sweep files or bundled sweep names (fig7a, fig7b, fig7c, fig8); "
                    "several share one executor, longest points first")
     s.add_argument("--out", help="output folder (default out/<sweep name>); holds the CSVs, PNGs and resume journals")
-    par = s.add_mutually_exclusive_group()
-    par.add_argument("--workers", type=_positive_int, default=1,
-                     help="processes on this machine (default %(default)s: serial)")
-    par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
+    _executor_options(s)
     s.add_argument("--retry-failed", action="store_true", help="recompute points whose journal row failed")
     s.add_argument("--quiet", action="store_true", help="no progress bar (default: a bar on a terminal only)")
     s.set_defaults(func=cmd_sweep)
@@ -358,9 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("design", help="optimise a pipette and piezo drive for a chosen tip behaviour (docs/DESIGN.md)")
     s.add_argument("problem", help="design-problem file (TOML) or bundled problem name (mercury_free)")
     s.add_argument("--out", help="output folder (default out/design_<name>): CSV, JSON, plots, video, resume journal")
-    par = s.add_mutually_exclusive_group()
-    par.add_argument("--workers", type=_positive_int, default=1, help="processes on this machine (default 1: serial)")
-    par.add_argument("--scheduler", help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786")
+    _executor_options(s)
     s.add_argument("--quick", action="store_true", help="the problem's [quick] settings: a few minutes on 2 cores")
     s.add_argument("--no-video", action="store_true", help="skip the side-by-side video")
     s.set_defaults(func=cmd_design)

@@ -60,7 +60,7 @@ from icsi_pipette.models import holder, units
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.sim import chain_design, physics, run
 from icsi_pipette.sim.drag import ChainDrag
-from icsi_pipette.sim.holder import check_supported, with_default_holder
+from icsi_pipette.sim.holder import load as holder_model
 
 CONTROLS = ("prescribed", "holder")
 OBSERVATION_UNITS = {
@@ -282,14 +282,7 @@ def _prescribed(case: Case, segments: int | None, linear: bool):
 
 def _holder(case: Case, segments: int | None, linear: bool):
     """sim/holder.py's simulate load path: models/holder.build, the inertia-box drag, pulse controls."""
-    c = with_default_holder(case)  # its own [holder]/[pulse], else the documented defaults (docs/HOLDER.md)
-    check_supported(c)
-    des_p = chain_design.design(c, segments=segments)
-    amp = units.units(c, linear=linear).amplitude
-    scale = units.LINEAR_SCALE if linear else 1.0
-    spec, des = holder.build(c, des_p, amplitude=amp, kinematic_scale=scale)
-    loaded = physics.load(c, des_p, spec=spec, native=False)  # holder.apply cancels the holder's box drag
-    loaded.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    c, loaded, des, des_p, amp, scale = holder_model(case, segments=segments, linear=linear)
     ph = _as_environment_physics(loaded)
     i_drive, nu = ph.actuator_id("drive"), ph.model.ptr.nu
 

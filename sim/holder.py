@@ -17,7 +17,7 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import casefile, holder, units
-from icsi_pipette.models.chain import chain_matrices
+from icsi_pipette.models.chain import Design, chain_matrices
 from icsi_pipette.models.params import (
     HOLDER_COUPLING,
     HOLDER_MASS_RATIO,
@@ -57,15 +57,8 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     models/shaping.py train_steps); the peak force (impulse for width 0) is still the case's."""
     planar_only(case, "holder")
     t_wall = time.perf_counter()
-    case = with_default_holder(case)
-    check_supported(case)
     linear, stations = run.kinematics_linear(case, linear), run.check_stations(stations)
-    des_p = chain_design.design(case, segments=segments)
-    amp = units.units(case, linear=linear).amplitude
-    scale = units.LINEAR_SCALE if linear else 1.0
-    spec, des = holder.build(case, des_p, amplitude=amp, kinematic_scale=scale)
-    ph = physics.load(case, des_p, spec=spec, native=False)  # holder.apply cancels the holder's box drag
-    ph.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    case, ph, des, des_p, amp, scale = load(case, segments=segments, linear=linear)
     dt = ph.timestep
     t_out = case.time_grid()
     steps = int(math.ceil(t_out[-1] / dt - 1e-9))
@@ -99,6 +92,23 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         meta["holder_mass_kg"] = units.kilograms(case, des.mass)
     return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
                      holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
+
+
+def load(case: Case, *, segments: int | None, linear: bool
+         ) -> tuple[Case, physics.Physics, holder.HolderDesign, Design, float, float]:
+    """The holder-dynamics model of `case` (its [holder]/[pulse], else an empty table's documented
+    defaults), loaded for stepping with the inertia-box drag (holder.apply cancels the holder's own)
+    and sensors off: (the case with its holder, Physics, the holder's design, the chain's design,
+    the model amplitude per unit w*, the kinematic scale)."""
+    case = with_default_holder(case)
+    check_supported(case)
+    des_p = chain_design.design(case, segments=segments)
+    amp = units.units(case, linear=linear).amplitude
+    scale = units.LINEAR_SCALE if linear else 1.0
+    spec, des = holder.build(case, des_p, amplitude=amp, kinematic_scale=scale)
+    ph = physics.load(case, des_p, spec=spec, native=False)
+    ph.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    return case, ph, des, des_p, amp, scale
 
 
 def trace(case: Case, *, station: float = 1.0, segments: int | None = None, linear: bool | None = None,
