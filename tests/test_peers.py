@@ -46,7 +46,7 @@ def test_flexcomp_plain_layout_is_first_order_low():
 
 
 def test_flexcomp_inertia_box_drag_is_c_per_length():
-    # With viscosity 1 and inertiabox d = kappa h / (3 pi), each vertex feels -kappa h v (c = kappa in
+    # With viscosity 1 and inertiabox d = kappa h / (6 pi), each vertex feels -kappa h v (c = kappa in
     # model units): checked on the passive force of a lateral velocity at one vertex.
     kappa, n = 5.589, 10
     xml = flexcomp.model_xml(lam=0.4675, kappa=kappa, elements=n, timestep=1e-4)
