@@ -78,3 +78,30 @@ def front(path, evaluated: list, points: list, mujoco: list, baselines: dict[str
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     return canvas.save(fig, path, dpi=110, tight=True)
+
+
+def feedback(path, traces: dict[str, tuple], rows: list[dict], *, title: str) -> str:
+    """The active-damping comparison: left, the tip deflection relative to the shoulder [um] against t [ms]
+    per run (label -> (t_ms, d_um)); right, the residual RMS / the unshaped run on the same holder against
+    the holder's frequency error, for the ZVD (designed for the nominal f_h) and each feedback gain."""
+    plt = canvas.pyplot()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 3.6), gridspec_kw={"width_ratios": [1.6, 1.0]})
+    for label, (t, d) in traces.items():
+        ax.plot(t, d, "-", lw=1.6 if label == "unshaped" else 1.0, label=label)
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel("w(L) - b [um]")
+    ax.legend(fontsize=7)
+    series = [("zvd", None, "ZVD (nominal f_h)")] + [("velocity", g, f"velocity g = {g:g}") for g in
+                                                       sorted({r["gain"] for r in rows if r["control"] == "velocity"})]
+    for i, (control, g, label) in enumerate(series):  # colours as on the left (C0 there: the unshaped run)
+        sel = sorted((r for r in rows if r["control"] == control and (g is None or r["gain"] == g)),
+                     key=lambda r: r["plant_error"])
+        bx.plot([100 * r["plant_error"] for r in sel], [max(r["residual_rms_m_ratio"], 1e-12) for r in sel], "o-",
+                ms=3, color=f"C{i + 1}", label=label)
+    bx.axhline(1.0, color="0.5", lw=0.8, ls="--", label="unshaped")
+    bx.set_yscale("log")
+    bx.set_xlabel("holder frequency error [%] (plant f_h (1 + e))")
+    bx.set_ylabel("tip residual RMS / unshaped")
+    bx.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    return canvas.save(fig, path, dpi=110, tight=True)
