@@ -19,6 +19,7 @@ MODE_METHODS = ("analytic", "numeric", "mujoco")
 FIDELITIES = ("default", "high")  # models/params.py FIDELITIES
 # the suffixes each written file may have (checked before any work: a wrong one is a one-line error)
 SUFFIXES = {"trace": (".csv", ".npz"), "export-mjcf": (".xml",), "render": (".mp4", ".gif"), "compare": (".png",)}
+SEGMENTS_HELP = "N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)"
 CASE_HELP = "a case file (TOML, SI units or [scaled] groups) or a bundled case name (`pipette cases` lists them)"
 VIEW_CONTROLS = ("prescribed", "holder")  # sim/environment.py CONTROLS
 # the BLAS/OpenMP thread-count variables: one thread per process in sweeps (see cmd_sweep; sim/sweep.py's)
@@ -295,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "documented defaults); default %(default)s")
     s.add_argument("--station", type=_station, default=1.0,
                    help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.add_argument("--fidelity", choices=FIDELITIES,
                    help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments, geometric "
                         "kinematics) or high (32, linear kinematics); default: the case's")
@@ -315,14 +316,14 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("export-mjcf", help="write the case's MuJoCo model as a self-contained MJCF file")
     s.add_argument("case", help=CASE_HELP)
     s.add_argument("--out", required=True, help="FILE.xml to write (opens in MuJoCo's viewer; units L, 1/f0, rhoA L)")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.set_defaults(func=cmd_export_mjcf)
 
     s = sub.add_parser("compare", help="analytic vs MuJoCo on one case: JSON metrics and an overlay plot")
     s.add_argument("case", help=CASE_HELP)
     s.add_argument("--station", type=_station, default=1.0,
                    help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.add_argument("--out", help="overlay FILE.png to write (default: none, metrics only)")
     s.set_defaults(func=cmd_compare)
     s = sub.add_parser("render", help="off-screen animation (MP4 or GIF) of the simulated pipette")
@@ -372,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("case", help=CASE_HELP)
     s.add_argument("--control", choices=VIEW_CONTROLS, default="prescribed",
                    help="prescribed: the base follows the excitation (default); holder: the dynamic holder")
-    s.add_argument("--segments", type=_positive_int, help="N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)")
+    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.set_defaults(func=cmd_view)
     return p
 

@@ -97,7 +97,7 @@ class Scenario:
     name: str
     description: str
     objectives: tuple[Objective, ...]
-    front: bool = False  # the Pareto front of its two objectives (a weighted-sum sweep), not one optimum
+    front: bool = False  # the Pareto front of its two objectives (Optimizer.front_method), not one optimum
 
 
 @dataclasses.dataclass(frozen=True)

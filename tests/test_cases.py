@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from casedata import physical, to_toml
 
 from icsi_pipette import cli
 from icsi_pipette.errors import CaseError
@@ -42,7 +43,7 @@ def test_indentation_eq2_matches_notes():
     p = c.physical
     t = c.groups.zeta * p.frequency**2 * p.length**2 * p.mass_per_length
     assert t == pytest.approx(18.5e-6, rel=3e-3)
-    data = _physical()
+    data = physical()
     data["membrane"] = {"contact": "spring", "stiffness": 0.45, "indentation": {
         "oocyte_radius": 50e-6, "dilation_modulus": 0.45, "fold_radius": 37.1e-6, "cone_slant": 63e-6,
         "cap_height": 3e-6, "angle_deg": 30.0, "projection": "sin"}}
@@ -73,7 +74,7 @@ def test_base_motion_shapes():
     t = np.linspace(0, 3, 301)
     assert np.allclose(c.base(t), np.exp(-c.groups.eta * t) * np.sin(2 * np.pi * t))
     assert c.base.initial_velocity == pytest.approx(2 * np.pi)  # the impulsive start
-    smooth = casefile.from_dict(_physical(excitation={"onset": "smooth", "onset_time": 1e-4}))
+    smooth = casefile.from_dict(physical(excitation={"onset": "smooth", "onset_time": 1e-4}))
     assert smooth.base.initial_velocity == 0.0
     assert smooth.base.onset_time == pytest.approx(0.6)  # f0 t_on
     step = casefile.load("fig3_empty")
@@ -85,38 +86,15 @@ def test_sampled_base(tmp_path):
     t = np.linspace(0, 1e-3, 200)
     b = 12e-6 * np.sin(2 * np.pi * 6000 * t) * np.exp(-1000 * t)
     (tmp_path / "base.csv").write_text("t_s,base_m\n" + "\n".join(f"{x:.17g},{y:.17g}" for x, y in zip(t, b)))
-    data = _physical(excitation={"kind": "sampled", "file": "base.csv"})
+    data = physical(excitation={"kind": "sampled", "file": "base.csv"})
     data["excitation"].pop("decay_rate")
-    (tmp_path / "c.toml").write_text(_toml(data))
+    (tmp_path / "c.toml").write_text(to_toml(data))
     c = casefile.load(tmp_path / "c.toml")
     ts = np.linspace(0, 5, 50)
     assert np.allclose(c.base(ts), np.exp(-ts / 6) * np.sin(2 * np.pi * ts), atol=1e-4)
 
 
 # ------------------------------------------------------------------------------ errors
-def _physical(**over):
-    data = {
-        "pipette": {"length": 1.1e-3, "outer_diameter": 10e-6, "inner_diameter": 8e-6,
-                    "youngs_modulus": 63.4e9, "density": 2290.0},
-        "fill": {"material": "mercury"},
-        "medium": {"damping": 0.025},
-        "membrane": {"contact": "free"},
-        "excitation": {"kind": "decaying_sine", "amplitude": 12e-6, "frequency": 6000.0, "decay_rate": 1000.0},
-    }
-    for table, values in over.items():
-        data.setdefault(table, {}).update(values)
-    return data
-
-
-def _toml(data):
-    lines = []
-    for table, values in data.items():
-        lines.append(f"[{table}]")
-        for k, v in values.items():
-            lines.append(f"{k} = {json.dumps(v)}")
-    return "\n".join(lines) + "\n"
-
-
 BAD = [
     ({"pipette": {"inner_diameter": 10e-6}}, "pipette.inner_diameter"),
     ({"pipette": {"inner_diameter": 12e-6}}, "pipette.inner_diameter"),
@@ -147,17 +125,17 @@ BAD = [
 @pytest.mark.parametrize("over,field", BAD, ids=[f for _, f in BAD])
 def test_bad_physical_fields_name_the_field(over, field):
     with pytest.raises(CaseError) as e:
-        casefile.from_dict(_physical(**over), where="x.toml")
+        casefile.from_dict(physical(**over), where="x.toml")
     msg = str(e.value)
     assert field in msg and "\n" not in msg
 
 
 def test_missing_required_field():
-    data = _physical()
+    data = physical()
     del data["pipette"]["youngs_modulus"]
     with pytest.raises(CaseError, match=r"pipette.youngs_modulus: missing"):
         casefile.from_dict(data)
-    data = _physical()
+    data = physical()
     del data["excitation"]["frequency"]
     with pytest.raises(CaseError, match=r"excitation.frequency: missing"):
         casefile.from_dict(data)
@@ -179,7 +157,7 @@ def test_bad_scaled_fields(scaled, field):
 
 
 def test_scaled_and_physical_together_rejected():
-    data = _physical()
+    data = physical()
     data["scaled"] = {"lambda": 1.0}
     with pytest.raises(CaseError, match="either"):
         casefile.from_dict(data)
@@ -199,7 +177,7 @@ def test_bad_toml_and_missing_file(tmp_path):
 
 
 def test_cli_errors_are_one_line_and_nonzero(tmp_path, capsys):
-    (tmp_path / "c.toml").write_text(_toml(_physical(pipette={"inner_diameter": 11e-6})))
+    (tmp_path / "c.toml").write_text(to_toml(physical(pipette={"inner_diameter": 11e-6})))
     assert cli.main(["groups", str(tmp_path / "c.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "pipette.inner_diameter" in err
@@ -211,7 +189,7 @@ def test_cli_groups_json():
     g = json.loads(out)
     assert set(g) >= {"lambda", "zeta", "kappa", "eta", "phi"}
     assert g["phi"] == pytest.approx(32.6, rel=5e-4)
-    data = _physical(membrane={"contact": "spring", "stiffness": 0.45, "viscosity": 1.0})
+    data = physical(membrane={"contact": "spring", "stiffness": 0.45, "viscosity": 1.0})
     c = casefile.from_dict(data)
     assert c.groups.psi == pytest.approx(0.45 / 6000.0)  # psi = k_L/(mu_L f0)
     assert math.isfinite(c.groups.as_dict()["psi"])

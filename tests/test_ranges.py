@@ -3,37 +3,14 @@ line naming the field and the SI unit, `[case] check_ranges = false` accepted, e
 and sweep point accepted, and an ill-posed case (wrong units, checks off) failing with its cause
 rather than a numerical library's message."""
 
-import json
 import subprocess
 import sys
 
 import pytest
+from casedata import physical, to_toml
 
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile, plausible
-
-
-def _physical(**over):
-    data = {
-        "pipette": {"length": 1.1e-3, "outer_diameter": 10e-6, "inner_diameter": 8e-6,
-                    "youngs_modulus": 63.4e9, "density": 2290.0},
-        "fill": {"material": "mercury"},
-        "medium": {"damping": 0.025},
-        "membrane": {"contact": "free"},
-        "excitation": {"kind": "decaying_sine", "amplitude": 12e-6, "frequency": 6000.0, "decay_rate": 1000.0},
-    }
-    for table, values in over.items():
-        data.setdefault(table, {}).update(values)
-    return data
-
-
-def _toml(data):
-    lines = []
-    for table, values in data.items():
-        lines.append(f"[{table}]")
-        lines += [f"{k} = {json.dumps(v)}" for k, v in values.items()]
-    return "\n".join(lines) + "\n"
-
 
 # (changes, field, unit): each a unit mistake on the paper's case
 MISTAKES = [
@@ -60,7 +37,7 @@ MISTAKES = [
                                                              for m in MISTAKES])
 def test_unit_mistakes_are_refused_in_one_line(changes, field, unit):
     with pytest.raises(CaseError) as e:
-        casefile.from_dict(_physical(**changes))
+        casefile.from_dict(physical(**changes))
     msg = str(e.value)
     assert "\n" not in msg
     assert f"{field} = " in msg and f" {unit}" in msg and "case files are SI" in msg
@@ -72,7 +49,7 @@ def test_unit_mistakes_are_refused_in_one_line(changes, field, unit):
 def test_the_issue_example_message():
     with pytest.raises(CaseError, match=r"pipette\.length = 1\.1 m: a drawn tip is 5e-05\.\.2e-02 m long; "
                                         r"case files are SI"):
-        casefile.from_dict(_physical(pipette={"length": 1.1}))
+        casefile.from_dict(physical(pipette={"length": 1.1}))
 
 
 # the mistakes that are still a well-formed beam (a diameter in m beyond the length is not slender)
@@ -82,7 +59,7 @@ DELIBERATE = [m for m in MISTAKES if m[1] not in ("pipette.outer_diameter", "pip
 
 @pytest.mark.parametrize("changes,field,unit", DELIBERATE, ids=[m[1] for m in DELIBERATE])
 def test_check_ranges_false_accepts_them(changes, field, unit):
-    data = _physical(**changes)
+    data = physical(**changes)
     data["case"] = {"check_ranges": False}
     c = casefile.from_dict(data)
     assert c.physical is not None
@@ -90,11 +67,11 @@ def test_check_ranges_false_accepts_them(changes, field, unit):
 
 def test_check_ranges_must_be_a_boolean():
     with pytest.raises(CaseError, match="case.check_ranges: must be true or false"):
-        casefile.from_dict({**_physical(), "case": {"check_ranges": "no"}})
+        casefile.from_dict({**physical(), "case": {"check_ranges": "no"}})
 
 
 def test_zero_is_accepted_where_documented():
-    c = casefile.from_dict(_physical(medium={"damping": 0.0}, fill={"material": "empty"},
+    c = casefile.from_dict(physical(medium={"damping": 0.0}, fill={"material": "empty"},
                                      pipette={"inner_diameter": 0.0}))
     assert c.physical.damping == 0.0 and c.physical.fill_density == 0.0
 
@@ -136,9 +113,9 @@ def test_the_fig7_sweeps_cover_the_ranges_ends():
 
 
 # ------------------------------------------------------------------------------ ill-posed, checks off
-MM = _physical(pipette={"length": 1.1, "outer_diameter": 10e-3, "inner_diameter": 8e-3},
+MM = physical(pipette={"length": 1.1, "outer_diameter": 10e-3, "inner_diameter": 8e-3},
                excitation={"amplitude": 12e-3})
-LENGTH_ONLY = _physical(pipette={"length": 1.1})
+LENGTH_ONLY = physical(pipette={"length": 1.1})
 
 
 def _cli(args, tmp_path):
@@ -154,7 +131,7 @@ def _clean(stderr: str) -> None:
 
 
 def test_units_mistake_is_refused_by_the_cli(tmp_path):
-    (tmp_path / "mm.toml").write_text(_toml(MM))
+    (tmp_path / "mm.toml").write_text(to_toml(MM))
     r = _cli(["compare", "mm.toml"], tmp_path)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "pipette.length = 1.1 m" in r.stderr and "case files are SI" in r.stderr
@@ -164,10 +141,10 @@ def test_units_mistake_is_refused_by_the_cli(tmp_path):
     (MM, ["compare"]),
     (LENGTH_ONLY, ["compare"]),
     (LENGTH_ONLY, ["trace", "--method", "mujoco", "--out", "t.csv"]),
-    (_physical(excitation={"amplitude": 12.0}), ["trace", "--method", "mujoco", "--out", "t.csv"]),
+    (physical(excitation={"amplitude": 12.0}), ["trace", "--method", "mujoco", "--out", "t.csv"]),
 ], ids=["all-mm-compare", "length-mm-compare", "length-mm-trace", "amplitude-um-trace"])
 def test_ill_posed_case_fails_with_its_cause_not_a_library_message(tmp_path, data, command):
-    (tmp_path / "c.toml").write_text(_toml({"case": {"check_ranges": False}, **data}))
+    (tmp_path / "c.toml").write_text(to_toml({"case": {"check_ranges": False}, **data}))
     r = _cli([command[0], "c.toml", *command[1:]], tmp_path)
     _clean(r.stderr)
     assert r.returncode in (0, 2)
