@@ -252,7 +252,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     from icsi_pipette.studies import design
 
     summary = design.run_problem(args.problem, out_dir=args.out, quick=args.quick, workers=args.workers,
-                                 scheduler=args.scheduler, progress=True, video=not args.no_video)
+                                 scheduler=args.scheduler, video=not args.no_video)
     print(json.dumps(summary, indent=2, default=float))
     return 0
 

@@ -21,6 +21,8 @@ from typing import Callable, Sequence
 
 from icsi_pipette.errors import PipetteError
 
+GL_VARIABLES = ("MUJOCO_GL", "PYOPENGL_PLATFORM")  # what MuJoCo and PyOpenGL read once, at import
+
 
 class BackendError(PipetteError):
     """Unknown back-end, or its system library is missing."""
@@ -87,8 +89,7 @@ def select(name: str = DEFAULT) -> bool:
     opengl_platform = os.environ.get("PYOPENGL_PLATFORM", "").lower()
     if "OpenGL" in sys.modules and opengl_platform not in ("", name):
         return False
-    os.environ["MUJOCO_GL"] = name
-    os.environ["PYOPENGL_PLATFORM"] = name
+    os.environ.update(dict.fromkeys(GL_VARIABLES, name))
     return True
 
 
@@ -101,17 +102,13 @@ def prefer(name: str = DEFAULT) -> bool:
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return False  # a desktop: leave MuJoCo its default (GLFW windows for the viewer)
     try:
-        check_library(name)
+        return select(name)  # checks the library first
     except BackendError:
         return False
-    return select(name)
 
 
 def subprocess_env(name: str) -> dict[str, str]:
-    env = dict(os.environ)
-    env["MUJOCO_GL"] = name
-    env["PYOPENGL_PLATFORM"] = name
-    return env
+    return dict(os.environ) | dict.fromkeys(GL_VARIABLES, name)
 
 
 def run_in_subprocess(name: str, argv: Sequence[str]) -> None:

@@ -1,50 +1,33 @@
 """Where the animation's motion comes from: the simulated joint history of the pipette model.
 
-`joint_history(case, t_star)` runs the case's MuJoCo model with the holder drive of sim/drive.py
-through sim/rollout.py (as sim/run.py does) and returns every joint's value at the frame times,
-with the pipette spec the scene attaches. The physics is not changed for display (magnification
+`joint_history(case, t_star)` runs the case's MuJoCo model (sim/run.py qpos_history) and returns
+every joint's value at the frame times, with the pipette spec the scene attaches. The physics is not changed for display (magnification
 happens in renders/video.py).
 """
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from icsi_pipette.errors import PipetteError
-from icsi_pipette.models import pipette, units
+from icsi_pipette.models import pipette
 from icsi_pipette.models.params import Case, planar_only
-from icsi_pipette.sim import chain_design, drive, physics, rollout
+from icsi_pipette.sim import run
 
 
 def simulate_qpos(case: Case, *, segments: int | None = None
                   ) -> tuple[mujoco.MjSpec, np.ndarray, np.ndarray, list[str], list[int]]:
     """Roll the case's model out over its periods.
 
-    Returns (the pipette spec of the design, inertia-box drag (models/pipette.py build), t (S+1,) model time = t*, qpos (S+1, nq), joint names (J,), qpos
-    addresses (J,)).
+    Returns (the pipette spec of the design with the inertia-box drag (models/pipette.py build),
+    t (S+1,) model time = t*, qpos (S+1, nq), joint names (J,), qpos addresses (J,)).
     """
     planar_only(case, "render")
     if case.drag is not None:
         raise PipetteError(f"render: {case.name}: nonlinear drag is not rendered; use pipette trace --method mujoco")
-    des = chain_design.design(case, segments=segments)
-    ph = physics.load(case, des)
-    dt = ph.timestep
-    steps = int(math.ceil(case.periods / dt - 1e-9))
-    _, servo = ph.drive_parameters
-    i_drive, amp = ph.actuator_id("drive"), units.units(case).amplitude
-
-    def controls(start: int, k: int) -> np.ndarray:
-        ctrl = np.zeros((k, ph.model.ptr.nu))
-        ctrl[:, i_drive] = drive.controls(case.base, timestep=dt, steps=k, amplitude=amp, servo_omega=servo,
-                                          start=start)
-        return ctrl
-
-    rec = rollout.run(ph, controls, steps, label=f"render {case.name}")
-    joints = ph.joint_qpos
-    return (pipette.build(case, des), rec.steps * dt, ph.qpos_of(rec.states), list(joints), list(joints.values()))
+    des, t, qpos, joints = run.qpos_history(case, segments=segments)
+    return pipette.build(case, des), t, qpos, list(joints), list(joints.values())
 
 
 def joint_history(case: Case, t_star: np.ndarray, *, segments: int | None = None

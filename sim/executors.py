@@ -44,8 +44,8 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, 
 
     # spawn: no forked copy of a parent's MuJoCo/GL or BLAS thread state; one BLAS thread per
     # worker (set before the children import numpy), since the workers already fill the cores.
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    os.environ.update({k: "1" for k in _THREAD_VARS})
+    saved = {k: os.environ.get(k) for k in THREAD_VARS}
+    os.environ.update({k: "1" for k in THREAD_VARS})
     ex = pool or process_pool(workers)
     try:
         try:
@@ -64,7 +64,7 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, 
 
 
 # the BLAS/OpenMP thread-count variables: one thread per worker process (rows must not depend on the executor)
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,

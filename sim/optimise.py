@@ -23,7 +23,6 @@ import json
 import math
 import os
 import pathlib
-import sys
 import time
 from typing import Any, Callable
 
@@ -407,13 +406,6 @@ def references(ev: Evaluator) -> dict[str, dict]:
     if bad:
         raise PipetteError(f"{ev.problem.source}: problem.references: {bad[0]}: {rows[0].get('status')}")
     return dict(zip(ev.problem.references, rows))
-
-
-def progress_bar(total: int, label: str, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=label, unit="design", file=sys.stderr, dynamic_ncols=True,
-                disable=not (enabled and sys.stderr.isatty()))
 
 
 # ------------------------------------------------------------------------------ MuJoCo check

@@ -9,13 +9,13 @@ it happened, and the caller's `watch` sees the chunk (tracking checks).
 from __future__ import annotations
 
 import dataclasses
-import sys
 from typing import Callable
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+import icsi_pipette.progress
 from icsi_pipette.errors import SimulationError
 from icsi_pipette.sim.physics import STATE, Physics
 
@@ -33,9 +33,7 @@ class Recording:
 
 def show_progress(steps: int, progress: bool | None) -> bool:
     """progress as asked; None = a bar for runs over PROGRESS_STEPS when stderr is a terminal."""
-    if progress is not None:
-        return progress
-    return steps > PROGRESS_STEPS and sys.stderr.isatty()
+    return progress if progress is not None else steps > PROGRESS_STEPS and icsi_pipette.progress.enabled(None)
 
 
 def run(physics: Physics, controls: Callable[[int, int], np.ndarray], steps: int, *, label: str, stride: int = 1,

@@ -18,6 +18,7 @@ import numpy as np
 
 from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import pipette, units
+from icsi_pipette.models.chain import Design
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.results import Mode, Trace
 from icsi_pipette.sim import chain_design, drive, physics, rollout
@@ -195,6 +196,18 @@ def trace(case: Case, *, station: float = 1.0, segments: int | None = None, prog
     return Trace(method="mujoco", station=station, t_star=run.t_star, w_star=run.w_star[:, 0],
                  base_star=run.base_star, meta=run.meta,
                  w_z_star=None if run.w_z_star is None else run.w_z_star[:, 0])
+
+
+def qpos_history(case: Case, *, segments: int | None = None) -> tuple[Design, np.ndarray, np.ndarray, dict[str, int]]:
+    """Every step of the case's planar run at the true a0/L (what an animation shows): (the design,
+    t* (S+1,) from 0, qpos (S+1, nq), {joint name: qpos address})."""
+    planar_only(case, "qpos history (3D: sim/run.py simulate)")
+    des = chain_design.design(case, segments=segments)
+    ph = physics.load(case, des)
+    clk = _clock(case, ph, linear=False)
+    controls = _drive_controls(ph, clk, [("drive", case.base, clk.amp)])
+    rec = rollout.run(ph, controls, clk.steps, label=f"render {case.name}")
+    return des, rec.steps * clk.dt, ph.qpos_of(rec.states), ph.joint_qpos
 
 
 # ------------------------------------------------------------------------------ 3D chain (tilt variant)

@@ -16,6 +16,7 @@ import pathlib
 import time
 from typing import Any
 
+import icsi_pipette.progress
 from icsi_pipette.io import write_json
 from icsi_pipette.models import problem
 from icsi_pipette.renders import design_plots
@@ -23,7 +24,7 @@ from icsi_pipette.sim import journal, optimise
 
 
 def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = None, quick: bool = False,
-                workers: int = 1, scheduler: str | None = None, progress: bool = True, video: bool = True
+                workers: int = 1, scheduler: str | None = None, progress: bool | None = None, video: bool = True
                 ) -> dict[str, Any]:
     """Run the design problem `spec` (file or bundled name); writes OUT (default out/design_<name>) and
     returns the JSON summary."""
@@ -42,7 +43,7 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     per = (opt.popsize * n * (opt.maxiter + 1)) if opt.method == "differential_evolution" else \
         opt.popsize * n + opt.restarts * opt.maxiter * n
     runs = sum(opt.front_weights if sc.front else 1 for sc in prob.scenarios)
-    bar = optimise.progress_bar(per * runs + len(prob.references), prob.name, progress)
+    bar = icsi_pipette.progress.bar(per * runs + len(prob.references), prob.name, progress=progress, unit="design")
     ev = optimise.Evaluator(prob, out, quick=quick, workers=workers, scheduler=scheduler, bar=bar)
     results = []
     try:

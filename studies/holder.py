@@ -1,6 +1,6 @@
 """The holder study (docs/HOLDER.md): figures docs/img/holder_*.png and a JSON summary.
 
-    python -m icsi_pipette.studies.holder --out docs/img      # or: pipette holder-study
+    pipette holder-study --out docs/img
 
 (1) negligible pipette: the shoulder is the decaying sine; (2) the prescribed-base assumption
 against the holder-to-tip mass ratio, with the tip's first resonance away from and at f0;
@@ -10,9 +10,7 @@ the holder effect is not mixed with the chain's geometric nonlinearity).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import math
 import pathlib
 import time
@@ -121,7 +119,7 @@ def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | Non
     """Compute, draw the four PNGs into out_dir (renders/study_plots.py), and write the JSON summary
     (default out_dir/holder_summary.json). progress: a bar over the stages (None: on a terminal only)."""
     import icsi_pipette.progress
-    from icsi_pipette.io import atomic_write
+    from icsi_pipette.io import write_json
 
     with icsi_pipette.progress.bar(STAGES + 1, "holder study", progress=progress, unit="stage") as bar:
         data = compute(bar=bar)
@@ -131,12 +129,7 @@ def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | Non
         bar.update()
     summ = summary(data) | {"figures": files}
     path = pathlib.Path(summary_path) if summary_path else pathlib.Path(out_dir) / "holder_summary.json"
-
-    def dump(tmp: str) -> None:
-        with open(tmp, "w") as fh:
-            json.dump(summ, fh, indent=1, default=lambda x: None if x is None else float(x))
-
-    atomic_write(path, dump)
+    write_json(path, summ)
     return {"figures": files, "summary": str(path), "wall_s": data["wall_s"],
             "ratio_below_1pct": {k: v["ratio_below_1pct"] for k, v in data["cases"].items()}}
 
@@ -145,16 +138,3 @@ def run(out_dir: str | pathlib.Path, *, quick: bool = False, progress: bool | No
     """The registry's entry (studies/__init__.py): `write` into out_dir (the study has one grid:
     quick changes nothing)."""
     return write(out_dir, progress=progress)
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/img")
-    ap.add_argument("--summary", default=None)
-    args = ap.parse_args(argv)
-    print(json.dumps(write(args.out, summary_path=args.summary), indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import pathlib
 import time
 
 import numpy as np
@@ -217,9 +216,9 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     rows = measure(mujoco=not args.no_mujoco)
     text = markdown(rows, wall_s=time.perf_counter() - t0)
-    from icsi_pipette.io import atomic_write
+    from icsi_pipette.io import write_text
 
-    atomic_write(args.out, lambda tmp: pathlib.Path(tmp).write_text(text))
+    write_text(args.out, text)
     print(text)
     return 0
 

@@ -77,6 +77,11 @@ def test_the_cli_and_the_api_name_the_registries_methods():
 
     assert cli.TRACE_METHODS == solvers.TRACE_METHODS and cli.MODE_METHODS == solvers.MODE_METHODS
     assert cli.STUDY_NAMES == tuple(studies.STUDIES)
+    from icsi_pipette.renders import video
+    from icsi_pipette.sim import environment, executors
+
+    assert set(cli.SUFFIXES["render"]) == set(video.FORMATS) and cli.VIEW_CONTROLS == environment.CONTROLS
+    assert cli.BLAS_THREAD_VARS == executors.THREAD_VARS
     import icsi_pipette
 
     assert icsi_pipette.__all__ == api.__all__

@@ -80,15 +80,15 @@ def test_every_range_is_documented():
     for field, r in plausible.RANGES.items():
         assert 0 <= r.lo < r.hi and r.unit and "{range}" in r.what, field
         table, key = field.split(".")
-        assert table in ("pipette", "fill", "medium", "excitation") and key
+        assert table in ("pipette", "fill", "medium", "excitation")
 
 
 @pytest.mark.parametrize("name", casefile.bundled_cases())
 def test_every_bundled_case_is_plausible(name):
-    c = casefile.load(name)
-    if c.physical is not None:  # a physical case passed every check; say which values it had
-        p = c.physical
-        assert 5e-5 <= p.length <= 2e-2 and 1e2 <= p.frequency <= 5e5
+    """The bundled cases pass every check without opting out of them."""
+    data = casefile.read_toml(casefile.resolve(name))
+    assert data.get("case", {}).get("check_ranges", True) is True
+    casefile.load(name)
 
 
 def test_every_bundled_sweep_point_is_plausible():
