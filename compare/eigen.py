@@ -252,16 +252,16 @@ def _flutter_alpha2(phi: float, tip: str, lo: float, hi: float) -> float:
 
 
 @functools.lru_cache(maxsize=64)
-def _critical_alpha2(phi: float, tip: str) -> float:
-    """Smallest zeta/lam at which real modes are lost (flutter for follower loads, divergence
-    pinned or for a stiff spring), to round-off: a coarse bisection on whether the first modes are
-    real brackets it; then divergence is the root of the static determinant, flutter the double
-    root of the frequency determinant (_flutter_alpha2)."""
+def _critical_alpha2(phi: float, tip: str) -> tuple[float, str]:
+    """Smallest zeta/lam at which real modes are lost and how: ("divergence" pinned or for a stiff
+    spring, "flutter" for the other follower loads, "none" below 1e4), to round-off: a coarse
+    bisection on whether the first modes are real brackets it; then divergence is the root of the
+    static determinant, flutter the double root of the frequency determinant (_flutter_alpha2)."""
     lo, hi = 0.0, 1.0
     while _stable_roots(hi, phi, tip, 3) is not None:
         lo, hi = hi, 2 * hi
         if hi > 1e4:
-            return math.inf
+            return math.inf, "none"
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _stable_roots(mid, phi, tip, 3) is not None else (lo, mid)
@@ -269,14 +269,18 @@ def _critical_alpha2(phi: float, tip: str) -> float:
             break
     div = _divergence_alpha2(phi, tip, 2 * hi)
     if div <= hi * (1 + 1e-3):
-        return div
-    return _flutter_alpha2(phi, tip, lo, hi)
+        return div, "divergence"
+    return _flutter_alpha2(phi, tip, lo, hi), "flutter"
 
 
 def critical_load(groups: Groups) -> float:
     """The zeta at which the tip loses stability for these lam, phi, tip (flutter / divergence), to
     round-off."""
-    return groups.lam * _critical_alpha2(float(groups.phi) if groups.tip == "spring" else 0.0, groups.tip)
+    return groups.lam * _critical(groups)[0]
+
+
+def _critical(groups: Groups) -> tuple[float, str]:
+    return _critical_alpha2(float(groups.phi) if groups.tip == "spring" else 0.0, groups.tip)
 
 
 def accepted_load(groups: Groups, fraction: float = 1.0) -> tuple[float, str]:
@@ -297,23 +301,25 @@ def accepted_load(groups: Groups, fraction: float = 1.0) -> tuple[float, str]:
     return float(text), text
 
 
-def load_error(groups: Groups, where: str = "") -> PipetteError:
-    """The one-line refusal of a zeta at or beyond the critical load (every method words it alike)."""
+def load_error(groups: Groups, where: str = "", *, fraction: float = 1.0, method: str = "") -> PipetteError:
+    """The one-line refusal of a zeta at or beyond the accepted range, worded alike by every method:
+    fraction < 1 is a method's narrower range (`method` names it, e.g. "mujoco", whose hinge chain's
+    own critical load stops following the beam's just below it)."""
     zc = critical_load(groups)
-    bound, text = accepted_load(groups)
-    kind = "divergence (buckling)" if groups.tip == "pinned" or is_divergence(groups) else "flutter"
+    text = accepted_load(groups, fraction)[1]
+    kind = "divergence (buckling)" if is_divergence(groups) else "flutter"
     name = {"free": "free tip (Beck's column)", "spring": f"spring tip phi = {groups.phi:g}", "pinned": "pinned tip"}
-    rel = "at or beyond" if groups.zeta >= zc else f"within {LOAD_MARGIN:.0e} (relative) of"
+    margin = 1 - fraction * (1 - LOAD_MARGIN)
+    rel = "at or beyond" if groups.zeta >= zc else f"within {margin:.0e} (relative) of"
+    accepted = (f"accepted with --method {method}: 0 <= zeta < {text} (analytic, numeric: < {accepted_load(groups)[1]})"
+                if method else f"accepted: 0 <= zeta < {text}")
     return PipetteError(f"{where}zeta = {groups.zeta!r} is {rel} the {kind} load zeta_c = {zc:.12g} "
-                        f"(P L^2/EI = {zc / groups.lam:.12g}; lam = {groups.lam:g}, {name[groups.tip]}); "
-                        f"accepted: 0 <= zeta < {text}")
+                        f"(P L^2/EI = {zc / groups.lam:.12g}; lam = {groups.lam:g}, {name[groups.tip]}); {accepted}")
 
 
 def is_divergence(groups: Groups) -> bool:
     """Whether the critical load is a divergence (the static determinant's root) rather than a flutter."""
-    phi = float(groups.phi) if groups.tip == "spring" else 0.0
-    a2 = _critical_alpha2(phi, groups.tip)
-    return math.isfinite(a2) and _divergence_alpha2(phi, groups.tip, 2 * a2) == a2
+    return _critical(groups)[1] == "divergence"
 
 
 def far_below_critical(groups: Groups) -> bool:

@@ -52,6 +52,7 @@ DEFLECTION_LIMIT = 0.1  # max |w - b| / L
 SLOPE_LIMIT = 0.15  # max |w'| [rad]
 GEOMETRIC_GAIN = 2.5  # measured dynamic geometric-vs-linear difference / slope_eff^2 (see above)
 GEOMETRIC_NOTE = 0.01  # above this estimate compare splits the MuJoCo difference into geometric + solver
+BECK_LOAD = 20.05  # P L^2 / EI of Beck's column: no follower load on any tip is critical below it (tests/test_physics_edges.py)
 VALIDITY_STATIONS = 41  # stations of the linear prediction (slope by central differences, h = L / 40)
 
 
@@ -79,9 +80,11 @@ def linear_validity(case) -> dict | None:
     slope = float(np.max(np.abs(np.gradient(w, x, axis=1)))) * scale
     g = case.groups
     load, divergence = 0.0, False
-    if g.zeta and case.profile is None:
+    if g.zeta and case.profile is None and not eigen.far_below_critical(g):
         load = g.zeta / eigen.critical_load(g)
         divergence = eigen.is_divergence(g)
+    elif g.zeta:  # far below: bounded by Beck's load, the lowest of any tip (a conservative load factor)
+        load = g.zeta / (BECK_LOAD * g.lam)
     s_eff = slope / max(1.0 - load, 1e-12) ** 0.25
     outside = deflection > DEFLECTION_LIMIT or s_eff > SLOPE_LIMIT
     msg = ""

@@ -157,6 +157,4 @@ def export_mjcf(case: Case, path: str | os.PathLike, *, segments: int | None = N
     from icsi_pipette.models import pipette
     from icsi_pipette.sim import chain_design
 
-    des = chain_design.design_3d(case, segments=segments) if case.tilt is not None else \
-        chain_design.design(case, segments=segments)
-    return pipette.export_mjcf(case, des, path)
+    return pipette.export_mjcf(case, chain_design.design_for(case, segments=segments), path)

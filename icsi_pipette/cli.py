@@ -96,11 +96,7 @@ def cmd_groups(args: argparse.Namespace) -> int:
     if c.profile is not None:  # the groups are the shoulder section's; the profile says how the tip differs
         out["profile"] = c.profile.as_dict()
     if c.drag is not None:  # kappa = 0: the drag law replaces c (docs/variants/drag.md)
-        d = c.drag
-        u0 = units.base_peak_velocity(c)
-        out["drag"] = {"law": "F_D = C2 U|U| + C43 |U|^(1/3) U (eqs. 13-14)", "C2": d.quadratic, "C43": d.power,
-                       "diameter_m": d.diameter, "quadratic_star": d.quadratic_star, "power_star": d.power_star,
-                       "equivalent_c_at_base_velocity": d.equivalent_c(u0), "base_velocity_m_s": u0}
+        out["drag"] = c.drag.as_dict(units.base_peak_velocity(c))
     print(json.dumps(out, indent=2))
     return 0
 
@@ -162,14 +158,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
-    from icsi_pipette.models import pipette
-    from icsi_pipette.sim import chain_design
+    from icsi_pipette import api
 
     _check_out("export-mjcf", args.out)
     c = _case(args.case)
-    des = chain_design.design_3d(c, segments=args.segments) if c.tilt is not None else \
-        chain_design.design(c, segments=args.segments)
-    pipette.export_mjcf(c, des, args.out)
+    api.export_mjcf(c, args.out, segments=args.segments)
     print(json.dumps({"case": c.name, "out": args.out, "units": "L, 1/f0, rhoA L (models/units.py)"}, indent=2))
     return 0
 

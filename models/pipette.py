@@ -335,9 +335,10 @@ def playable(case: Case, design: Design | tuple[Design, Design], spec: mujoco.Mj
     if load is not None:
         load.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         load.ctrlrange = [0.0, u.amplitude]
-    qpos, nu = pluck_pose(case, design, spec)
+    mode = first_mode(case, design)
+    qpos, nu = pluck_pose(case, design, spec, mode=mode[1])
     spec.add_key(name=PLUCK_KEY, time=0.0, qpos=qpos.tolist(), qvel=[0.0] * len(qpos), ctrl=[0.0] * nu)
-    spec.comment = play_comment(case, design, filename=filename)
+    spec.comment = play_comment(case, design, filename=filename, mode=mode)
     return spec
 
 
@@ -363,13 +364,13 @@ def first_mode(case: Case, design: Design | tuple[Design, Design]) -> tuple[floa
     return float(math.sqrt(max(val[k].real, 0.0))), q / peak
 
 
-def pluck_pose(case: Case, design: Design | tuple[Design, Design], spec: mujoco.MjSpec) -> tuple[np.ndarray, int]:
+def pluck_pose(case: Case, design: Design | tuple[Design, Design], spec: mujoco.MjSpec, *,
+               mode: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """(qpos (nq,), nu) of keyframe plucked for `build`'s spec: the hinges in `first_mode`, scaled so
     the largest lateral deflection is PLUCK_AMPLITUDE a0 (the tip's for a free or spring tip; a pinned
     tip's first mode leaves the tip at 0 and its anchor slides to the tip's axial position); holder at 0."""
     model = spec.copy().compile()
-    _, q = first_mode(case, design)
-    q = q * PLUCK_AMPLITUDE * units.units(case).amplitude
+    q = (first_mode(case, design)[1] if mode is None else mode) * PLUCK_AMPLITUDE * units.units(case).amplitude
     qpos = model.qpos0.copy()
     prefix = "hinge" if isinstance(design, Design) else "hinge1"
     for i, angle in enumerate(q):
@@ -389,12 +390,13 @@ def pluck_pose(case: Case, design: Design | tuple[Design, Design], spec: mujoco.
     return qpos, model.nu
 
 
-def play_comment(case: Case, design: Design | tuple[Design, Design], *, filename: str = "model.xml") -> str:
+def play_comment(case: Case, design: Design | tuple[Design, Design], *, filename: str = "model.xml",
+                 mode: tuple[float, np.ndarray] | None = None) -> str:
     """The exported file's top comment: how to play it, the controls, the keyframe and the units. No
     double hyphen (XML comments cannot hold one), so the viewer's option is spelled out."""
     u = units.units(case)
     des = design if isinstance(design, Design) else design[0]
-    omega, q = first_mode(case, design)
+    omega, q = first_mode(case, design) if mode is None else mode
     cal = des.calibration
     tip = float(cal.length @ np.cumsum(q))  # the tip's share of the largest deflection
     exact = cal.matched > 0 and len(cal.target_omega) > 0

@@ -132,7 +132,7 @@ class Problem:
 
     def base_case(self, quick: bool = False) -> Case:
         changes = dict(self.changes)
-        opt = self.quick if quick else self.optimizer
+        opt = self.settings(quick)
         if opt.samples is not None:
             changes["output.samples"] = opt.samples
         return casefile.with_changes(self.base, changes) if changes else casefile.load(self.base)
@@ -146,10 +146,6 @@ class Problem:
                            "samples": self.settings(quick).samples, "residual_periods": self.residual_periods,
                            "keys": [v.key for v in self.variables], "version": 1}, sort_keys=True, default=str)
         return hashlib.sha1(text.encode()).hexdigest()[:12]
-
-
-def bundled() -> list[str]:
-    return casefile.bundled_cases("designs")
 
 
 def load(spec: str | pathlib.Path) -> Problem:
@@ -370,7 +366,7 @@ def _variable(where: str, field: str, v: Any, case: Case) -> Variable:
             raise _fail(where, f"{field}.key", f"{key!r}: unknown drive key (accepted: {', '.join(DRIVE_KEYS[:3])}, "
                                                f"drive.train.t1..t{shaping.MAX_IMPULSES - 1} and .a1..a{shaping.MAX_IMPULSES - 1})")
         for x in trial:
-            d = {"drive.shaper": "none", "drive.frequency_error": 0.0, "drive.tolerance": 0.05, key: x}
+            d = {"drive.shaper": "none", "drive.frequency_error": 0.0, "drive.tolerance": shaping.EI_TOLERANCE, key: x}
             _check_drive(where, f"{field}: drive", d, case.periods / case.physical.frequency)
         return var
     if key.startswith("holder.") and key not in HOLDER_KEYS:

@@ -43,7 +43,9 @@ stroke, is kept as by every shaper). For K = 2 the train of zero residual at w0 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -84,11 +86,6 @@ class Shaper:
     def steps(self, interval: float) -> np.ndarray:
         """Impulse times as whole multiples of `interval` (n,) int."""
         return np.array([int(round(t / interval)) for t in self.times])
-
-    def as_dict(self) -> dict:
-        return {"kind": self.kind, "times": list(self.times), "amplitudes": list(self.amplitudes),
-                "omega": self.omega, "zeta": self.zeta, "tolerance": self.tolerance,
-                "duration": self.duration, "centroid": self.centroid}
 
 
 def damping_ratio(omega_d: float, decay: float) -> tuple[float, float]:
@@ -204,19 +201,6 @@ def _dv2(times, amps, omega: float, zeta: float) -> float:
     return float(math.exp(-2 * zeta * omega * times[-1]) * ((s.conjugate() * ds).real - zeta * times[-1] * abs(s) ** 2))
 
 
-def sensitivity(shaper: "Shaper", omega: float, zeta: float | None = None) -> float:
-    """dV/dw at omega (V > 0) for the plant's damping ratio (default the design's): 0 at the design
-    frequency for ZVD (where V = 0 it is the one-sided slope) and EI."""
-    z = shaper.zeta if zeta is None else zeta
-    v = residual(shaper.times, shaper.amplitudes, omega, z)
-    return _dv2(shaper.times, shaper.amplitudes, omega, z) / max(v, 1e-300)
-
-
-def residual_of(shaper: Shaper, omega: float, zeta: float | None = None) -> float:
-    """V of `shaper` on a plant at omega (default: the shaper's design damping ratio)."""
-    return residual(shaper.times, shaper.amplitudes, omega, shaper.zeta if zeta is None else zeta)
-
-
 def _check(omega: float, zeta: float) -> None:
     if not (omega > 0 and math.isfinite(omega)):
         raise PipetteError(f"shaper: frequency {omega!r}: accepted: a finite number > 0")
@@ -244,11 +228,20 @@ def train(pulse, shaper: Shaper, t: np.ndarray) -> np.ndarray:
 def train_steps(pulse, shaper: Shaper, *, timestep: float, steps: int, start: int = 0) -> np.ndarray:
     """Step averages of the shaped train for steps start..start+steps-1 -> (steps,): models/holder.py
     axial_steps of each impulse's copy of the pulse, shifted by its time rounded to whole steps.
-    Pass `lambda dt, k, s: train_steps(pulse, shaper, timestep=dt, steps=k, start=s)` to
-    sim/holder.py simulate(pulse_train=...)."""
+    `pulse_train` wraps it for sim/holder.py simulate(pulse_train=...)."""
     from icsi_pipette.models import holder
 
     out = np.zeros(steps)
     for n, a in zip(shaper.steps(timestep), shaper.amplitudes):
         out += a * holder.axial_steps(pulse, timestep=timestep, steps=steps, start=start - int(n))
     return out
+
+
+def pulse_train(pulse, shaper: Shaper) -> Callable[[float, int, int], np.ndarray]:
+    """The (timestep, steps, start) -> (steps,) callable of sim/holder.py simulate(pulse_train=...):
+    `train_steps` of `pulse` shaped by `shaper` (a partial of a module function: it pickles)."""
+    return functools.partial(_train_steps, pulse, shaper)
+
+
+def _train_steps(pulse, shaper: Shaper, timestep: float, steps: int, start: int) -> np.ndarray:
+    return train_steps(pulse, shaper, timestep=timestep, steps=steps, start=start)

@@ -155,6 +155,12 @@ def metres(case: Case, w_star):
     return np.asarray(w_star) * _si(case).amplitude
 
 
+def metres_per_second(case: Case, v_star):
+    """U [m/s] = a0 f0 v* of a scaled velocity v* = dw*/dt*, same shape."""
+    p = _si(case)
+    return np.asarray(v_star) * p.amplitude * p.frequency
+
+
 def hertz(case: Case, omega_star):
     """Frequency [Hz] = f0 omega* / (2 pi) of an angular frequency omega* [rad per unit t*]."""
     return np.asarray(omega_star) * _si(case).frequency / (2 * math.pi)

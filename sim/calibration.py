@@ -82,12 +82,6 @@ def exact_modes(g: Groups, count: int) -> tuple[np.ndarray, np.ndarray]:
         return spectrum.modes_at(g, eigen.eigen(dataclasses.replace(g, kappa=0.0, eta=0.0), count).omega[:count])
 
 
-# ------------------------------------------------------------------------------ result
-
-
-# ------------------------------------------------------------------------------ exact beam
-
-
 # ------------------------------------------------------------------------------ linear chain
 @dataclasses.dataclass(frozen=True)
 class LinearChain:
@@ -263,24 +257,28 @@ def _solve_stiffness(g: Groups, h: np.ndarray, target: np.ndarray, static: float
     x0 = np.log(plain_stiffness(g, h) if k_ref is None else k_ref)
     base = linear_chain(g, h, np.zeros(len(h))) if base is None else base
     x, err, _ = _newton(base, x0.copy(), x0, target, static, iters, tol)
-    if not np.isfinite(err) and g.zeta:
-        x, err = _stiffened_start(base, x0, target, static, iters, tol)
+    if not np.isfinite(err) and g.zeta:  # the plain start is past the chain's own critical load
+        x, err = _stiffened_start(base, x0, target, static, iters, tol, fallback=(x0, math.inf))
     return np.exp(x), err
 
 
 def _stiffened_start(base: LinearChain, x0: np.ndarray, target: np.ndarray, static: float | None, iters: int,
-                     tol: float) -> tuple[np.ndarray, float]:
+                     tol: float, fallback: tuple[np.ndarray, float]) -> tuple[np.ndarray, float]:
     """Newton from a stiffened start: a chain of N hinges has its own flutter/divergence load below the
     beam's (the plain chain at N = 16 loses Beck's column at 0.988 of 20.05, the pinned column at
     0.97 of 20.19), so near the beam's critical load the plain stiffness is itself unstable. Scaling
     every hinge by s raises the chain's critical load by s; from the first such start that has real,
     positive modes, Newton (with its backtracking) walks to the calibrated solution, whose matched
-    frequencies are the beam's and so keep it stable (x_ref stays the plain stiffness)."""
+    frequencies are the beam's and so keep it stable (x_ref stays the plain stiffness). The first start
+    that reaches ROUNDOFF wins; else the best of them and `fallback` (the plain start's result)."""
+    best = fallback
     for s in STIFFEN:
         x, err, _ = _newton(base, x0 + math.log(s), x0, target, static, iters, tol)
-        if np.isfinite(err):
+        if err <= ROUNDOFF:
             return x, err
-    return x0, math.inf
+        if err < best[1]:
+            best = (x, err)
+    return best
 
 
 def participation_jacobian(ch: LinearChain, m: int, eig: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -460,7 +458,7 @@ def calibrate(groups: Groups, segments: int, timestep: float | None = None, *, m
         raise PipetteError(f"calibration: the N = {n} chain is unstable at zeta = {groups.zeta:g} (its own "
                            f"flutter/divergence load is below the beam's) and no calibration matched; accepted: a smaller zeta")
     om_chain, p_chain = chain_modes(ch)
-    p_beam = exact_modes(groups, len(beam_om))[1][:m] if m else np.zeros(0)
+    p_beam = beam_p[:m]
     dt_stable = stable_timestep(float(om_chain.max()), km)
     if timestep is not None and timestep >= dt_stable:
         notes.append(f"timestep {timestep:g} is above the Euler stability limit {dt_stable:.4g} of this chain")

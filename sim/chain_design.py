@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from icsi_pipette.compare import eigen
-from icsi_pipette.errors import CaseError, PipetteError
+from icsi_pipette.errors import CaseError
 from icsi_pipette.models.chain import ChainCalibration, Design, chain_matrices, profiled_rods, profiled_stiffness, rods
 from icsi_pipette.models.params import Case, Groups, Profile, planar_only, plane_cases
 from icsi_pipette.sim import calibration
@@ -172,13 +172,9 @@ def design(case: Case, *, segments: int | None = None) -> Design:
     planar_only(case, "design (3D: design_3d)")
     g = case.groups
     if g.zeta and case.profile is None and not eigen.far_below_critical(g):  # the exact beam's critical load
-        eigen.check_load(g)
-        bound, text = eigen.accepted_load(g, MUJOCO_LOAD_FRACTION)
-        if g.zeta >= bound:
-            raise PipetteError(f"mujoco: zeta = {g.zeta!r} is within {1 - MUJOCO_LOAD_FRACTION:.0e} of the critical load "
-                               f"zeta_c = {eigen.critical_load(g):.12g}, where a hinge chain's own critical load "
-                               f"no longer follows the beam's; accepted with --method mujoco: 0 <= zeta < {text} "
-                               f"(analytic, numeric: < {eigen.accepted_load(g)[1]})")
+        eigen.check_load(g)  # beyond every method's range: the shared line
+        if g.zeta >= eigen.accepted_load(g, MUJOCO_LOAD_FRACTION)[0]:  # MuJoCo's range ends below the others'
+            raise eigen.load_error(g, "mujoco: ", fraction=MUJOCO_LOAD_FRACTION, method="mujoco")
     n = segments_for(case, segments)
     dt = timestep_for(case, n)
     for _ in range(4):
@@ -216,3 +212,8 @@ def design_3d(case: Case, *, segments: int | None = None) -> tuple[Design, Desig
     if any(d.timestep != dt for d in des):
         des = [design(c.replace(mujoco=dataclasses.replace(c.mujoco, timestep_star=dt)), segments=n) for c in cases]
     return des[0], des[1]
+
+
+def design_for(case: Case, *, segments: int | None = None) -> Design | tuple[Design, Design]:
+    """The case's design: `design`, or for a 3D case (Case.tilt) the pair `design_3d`."""
+    return design_3d(case, segments=segments) if case.tilt is not None else design(case, segments=segments)

@@ -58,7 +58,7 @@ from dm_env import specs
 from icsi_pipette.errors import PipetteError, SimulationError
 from icsi_pipette.models import holder, units
 from icsi_pipette.models.params import Case, planar_only
-from icsi_pipette.sim import chain_design, physics, run
+from icsi_pipette.sim import chain_design, physics, rollout, run
 from icsi_pipette.sim.drag import ChainDrag
 from icsi_pipette.sim.holder import load as holder_model
 
@@ -116,15 +116,9 @@ class EnvironmentPhysics(physics.Physics):
         return base + self.held_control
 
     def step(self, nstep: int = 1) -> None:
-        model, data = self.model.ptr, self.data.ptr
-        ctrl = self.next_controls(nstep)
-        with self.check_invalid_state():
-            for u in ctrl:
-                data.ctrl[:] = u
-                if self.force is not None:
-                    self.force(data)
-                mujoco.mj_step(model, data)
-            mujoco.mj_step1(model, data)
+        with self.check_invalid_state():  # dm_control's divergence check (a PhysicsError for the agent)
+            rollout.step(self, self.next_controls(nstep), self.force)
+            mujoco.mj_step1(self.model.ptr, self.data.ptr)
 
 
 class PipetteTask(rl_control.Task):

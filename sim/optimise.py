@@ -258,8 +258,6 @@ class Evaluator:
                              "quick": self.quick})
         if todo:
             for row in self.executor(todo, self.workers, self.scheduler, function=evaluate, prefix="design"):
-                if "status" not in row or row["status"].startswith("failed: worker"):
-                    row = {**row, "violation": 1.0}
                 journal.append(self.fd, row)
                 self.rows[row["key"]] = row
                 self.computed += 1
@@ -402,9 +400,9 @@ def references(ev: Evaluator) -> dict[str, dict]:
     """The reference fills on the base pipette with the unshaped drive: {fill: row}, first = scale."""
     designs = [reference_values(f) for f in ev.problem.references]
     rows = ev.rows_for(designs)
-    bad = [f for f, r in zip(ev.problem.references, rows) if r.get("status") != "ok"]
+    bad = [(f, r) for f, r in zip(ev.problem.references, rows) if r.get("status") != "ok"]
     if bad:
-        raise PipetteError(f"{ev.problem.source}: problem.references: {bad[0]}: {rows[0].get('status')}")
+        raise PipetteError(f"{ev.problem.source}: problem.references: {bad[0][0]}: {bad[0][1].get('status')}")
     return dict(zip(ev.problem.references, rows))
 
 
@@ -425,8 +423,7 @@ def mujoco_check(problem: Problem, values: dict, quick: bool = False, *, floors:
     if d.case.profile is None:
         a0 = d.case.physical.amplitude
         hc = d.case.replace({"holder": d.holder_table, "pulse": {"width": 0.0, "amplitude": a0 * d.factor}})
-        train = functools.partial(_train, hc.pulse, d.shaper)
-        tr = holder.trace(hc, pulse_train=train)
+        tr = holder.trace(hc, pulse_train=shaping.pulse_train(hc.pulse, d.shaper))
         mj_t, mj_w, mj_b, method = tr.t_star, tr.w_star, tr.base_star, "holder"
     else:
         mj_t, mj_w, mj_b, method = response(d, "mujoco")
@@ -440,10 +437,6 @@ def mujoco_check(problem: Problem, values: dict, quick: bool = False, *, floors:
                        "fast_um": (np.asarray(units.metres(d.case, w)) * 1e6).tolist(),
                        "mujoco_um": (np.asarray(units.metres(d.case, mj_w)) * 1e6).tolist(),
                        "base_um": (np.asarray(units.metres(d.case, b)) * 1e6).tolist()}}
-
-
-def _train(pulse, shaper, timestep: float, steps: int, start: int) -> np.ndarray:
-    return shaping.train_steps(pulse, shaper, timestep=timestep, steps=steps, start=start)
 
 
 def objectives_text(o: Objective) -> str:

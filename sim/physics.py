@@ -305,6 +305,5 @@ def load_case(case: Case, *, segments: int | None = None, design: Design | tuple
     from icsi_pipette.sim import chain_design  # the design needs the calibration, which loading does not
 
     if design is None:
-        design = chain_design.design_3d(case, segments=segments) if case.tilt is not None else chain_design.design(
-            case, segments=segments)
+        design = chain_design.design_for(case, segments=segments)
     return load(case, design, native=native)

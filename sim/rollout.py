@@ -88,12 +88,22 @@ def _step_with_force(physics: Physics, state: np.ndarray, ctrl: np.ndarray,
                      force: Callable[[mujoco.MjData], None]) -> np.ndarray:
     """mj_step from `state` through ctrl (k, nu) with `force` applied before each step: the states
     after each step (k, nstate), as rollout returns them (rollout cannot call Python)."""
-    model, data = physics.model.ptr, physics.data.ptr
-    mujoco.mj_setState(model, data, state, STATE)
+    mujoco.mj_setState(physics.model.ptr, physics.data.ptr, state, STATE)
     states = np.empty((len(ctrl), physics.state_size))
+    step(physics, ctrl, force, states)
+    return states
+
+
+def step(physics: Physics, ctrl: np.ndarray, force: Callable[[mujoco.MjData], None] | None = None,
+         states: np.ndarray | None = None) -> None:
+    """mj_step through ctrl (k, nu) from the current state, `force` applied before each step; the
+    state after each step into `states` (k, nstate) if given. The Python step loop of `run` and of
+    the dm_control environment (sim/environment.py)."""
+    model, data = physics.model.ptr, physics.data.ptr
     for j, u in enumerate(ctrl):
         data.ctrl[:] = u
-        force(data)
+        if force is not None:
+            force(data)
         mujoco.mj_step(model, data)
-        mujoco.mj_getState(model, data, states[j], STATE)
-    return states
+        if states is not None:
+            mujoco.mj_getState(model, data, states[j], STATE)

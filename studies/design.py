@@ -79,12 +79,12 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
     t_mj = time.perf_counter()
     first = next(iter(refs.values()))  # floors: 1e-3 of the first reference's value (docs/DESIGN.md)
     floors = {k: 1e-3 * abs(v) for k, v in _metrics(first).items() if v is not None}
+    base_tr = {f: _reference_trace(prob, f, quick) for f in ("mercury", "empty")}
     for r in results:
         sc = r.scenario
         values = {k: r.best[k] for k in keys}
         check = optimise.mujoco_check(prob, values, quick, floors=floors)
         traces = check.pop("traces")
-        base_tr = {f: _reference_trace(prob, f, quick) for f in ("mercury", "empty")}
         curves = [{"label": f"{f} (paper's pipette, unshaped)", **base_tr[f], "style": "--" if f == "empty" else ":",
                    "lw": 1.0} for f in base_tr]
         curves += [{"label": "optimum, fast solver", "t_ms": traces["t_ms"], "w_um": traces["fast_um"], "lw": 1.6},
@@ -98,8 +98,7 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
             "optimizer_message": r.message, "fast": check["fast"], "mujoco": check["mujoco"],
             "fast_method": check["fast_method"], "mujoco_method": check["mujoco_method"],
             "relative_difference": check["relative_difference"],
-            "objective_metrics_agree_2pct": all(abs(check["relative_difference"][optimise.METRIC_COLUMNS[o.metric]]) <= 0.02
-                                                 for o in sc.objectives),
+            "objective_metrics_agree_2pct": _agree_2pct(sc, check["relative_difference"]),
             "stroke": {"duration_s": r.best.get("stroke_duration_s"), "centroid_delay_s": r.best.get("stroke_centroid_s"),
                        "shaper_times_s": r.best.get("shaper_times_s"), "shaper_amplitudes": r.best.get("shaper_amplitudes")},
             "versus_references": {f: {m: (check["fast"][m] / ref[m] if ref.get(m) else None)
@@ -136,8 +135,7 @@ def _front(prob, r, refs: dict, keys: list[str], quick: bool, floors: dict, out:
             p |= {"mujoco": check["mujoco"], "mujoco_method": check["mujoco_method"],
                   "mujoco_terms": optimise.terms(sc, {**check["mujoco"], "status": "ok"}, refs),
                   "relative_difference": check["relative_difference"],
-                  "objective_metrics_agree_2pct": all(abs(check["relative_difference"][optimise.METRIC_COLUMNS[o.metric]])
-                                                      <= 0.02 for o in sc.objectives)}
+                  "objective_metrics_agree_2pct": _agree_2pct(sc, check["relative_difference"])}
         points.append(p)
     baselines = {f: optimise.terms(sc, ref, refs) for f, ref in refs.items()}
     feasible = list({x["key"]: x for x in r.visited if x.get("status") == "ok"}.values())
@@ -183,7 +181,7 @@ def markdown(summary: dict[str, Any]) -> str:
             f"{k} {v:+.2e}" for k, v in rd.items() if v is not None) +
             f"; objective metrics within 2 %: {sc['objective_metrics_agree_2pct']}.", "",
             "Against the references (optimum / reference): " + "; ".join(
-                f"{f}: " + ", ".join(f"{k.rsplit('_', 1)[0]} {v:.3f}" for k, v in r.items() if v is not None)
+                f"{f}: " + ", ".join(f"{k.rsplit('_', 1)[0]} {v:.3g}" for k, v in r.items() if v is not None)
                 for f, r in sc["versus_references"].items()) + ".", "",
             f"Stroke: shaper duration {st['duration_s'] * 1e6:.1f} us, axial centroid delay "
             f"{st['centroid_delay_s'] * 1e6:.1f} us." if st.get("duration_s") is not None else ""]
@@ -209,7 +207,7 @@ def markdown(summary: dict[str, Any]) -> str:
                 vals = " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in p["values"].values())
                 mj = f"{p['mujoco_terms'][0]:.4g}, {p['mujoco_terms'][1]:.4g}" if "mujoco_terms" in p else "-"
                 lines.append(f"| {i} | {vals} | {p['terms'][0]:.4g} | {p['terms'][1]:.4g} | {mj} | {m3(p['fast'])} |")
-    v = summary.get("video", {})
+    v = summary.get("video", {"skipped": "--no-video"})  # no entry: the run was told not to make one
     lines += ["", f"Video: {v.get('path') or 'skipped: ' + str(v.get('skipped'))}", ""]
     return "\n".join(lines)
 
@@ -231,6 +229,11 @@ def _robustness(prob, values: dict, quick: bool) -> list[dict]:
         rows.append({"frequency_error": e, "status": r["status"], **_metrics(r),
                      "duration_s": r.get("stroke_duration_s")})
     return rows
+
+
+def _agree_2pct(sc, relative_difference: dict) -> bool:
+    """MuJoCo and the fast solver within 2 % on every objective's metric ((MuJoCo - fast) / floored fast)."""
+    return all(abs(relative_difference[optimise.METRIC_COLUMNS[o.metric]]) <= 0.02 for o in sc.objectives)
 
 
 def _metrics(row: dict) -> dict:

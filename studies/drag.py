@@ -20,7 +20,7 @@ import numpy as np
 
 import icsi_pipette.progress
 from icsi_pipette.compare import metrics, nonlinear, numeric
-from icsi_pipette.models import casefile
+from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
 from icsi_pipette.renders import study_plots
 
@@ -56,10 +56,9 @@ def fitted_c(c: Case, target) -> tuple[float, float]:
     is not monotonic in c (fig6_empty: 0.32 at c = 1e-4, 0.15 at 0.01, 0.33 at 0.1)."""
     from scipy.optimize import minimize_scalar
 
-    rho_a, f0 = c.physical.mass_per_length, c.physical.frequency
-
-    def linear(log_c: float):
-        return numeric.trace(c.replace(groups=dataclasses.replace(c.groups, kappa=10**log_c / (f0 * rho_a))))
+    def linear(log_c: float):  # kappa from c by the groups' own formula (models/params.py Physical.groups)
+        kappa = dataclasses.replace(c.physical, damping=10**log_c).groups().kappa
+        return numeric.trace(c.replace(groups=dataclasses.replace(c.groups, kappa=kappa)))
 
     res = minimize_scalar(lambda lc: float(np.mean((linear(lc).w_star - target.w_star) ** 2)),
                           bounds=(-3.5, -0.5), method="bounded", options={"xatol": 1e-3})
@@ -95,16 +94,15 @@ def _run(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
             c = drag_case(name, diameter=dia, **grid)
             tr = nonlinear.trace(c, **res)
             traces[name][label] = tr
-            p = c.physical
-            u_tip = float(np.max(np.abs(np.gradient(tr.w_star, tr.t_star)))) * p.amplitude * p.frequency
+            u_tip = float(units.metres_per_second(c, np.max(np.abs(np.gradient(tr.w_star, tr.t_star)))))
             e = {"peak": _peak(tr), "late": _late(tr), "wall_s": tr.meta["wall_time_s"],
                  "tip_velocity_m_s": u_tip, "c_harmonic_tip": c.drag.equivalent_c(u_tip),
-                 "c_harmonic_base": c.drag.equivalent_c(2 * np.pi * p.amplitude * p.frequency)}
+                 "c_harmonic_base": c.drag.equivalent_c(units.base_peak_velocity(c))}
             if not quick:
                 e["c_fitted"], e["c_fitted_e_max"] = fitted_c(lin_case, tr)
             if c.groups.tip == "spring":
-                e["shear_max_N"] = p.stiffness * p.amplitude * e["peak"]
-                entry["linear"]["shear_max_N"] = p.stiffness * p.amplitude * entry["linear"]["peak"]
+                e["shear_max_N"] = float(units.spring_force(c, e["peak"]))
+                entry["linear"]["shear_max_N"] = float(units.spring_force(c, entry["linear"]["peak"]))
             entry[label] = e
             bar.update()
         summary["cases"][name] = entry

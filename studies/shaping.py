@@ -24,7 +24,6 @@ peak force); ratios there are to the unshaped run on the same holder.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import pathlib
 import types
@@ -34,7 +33,7 @@ import numpy as np
 
 from icsi_pipette.models import casefile, shaping, units
 from icsi_pipette.renders import design_plots
-from icsi_pipette.sim import environment, holder
+from icsi_pipette.sim import environment, holder, optimise
 from icsi_pipette.sim import run as run_
 
 CASES = ("fig6_mercury", "fig5_mercury")
@@ -47,19 +46,16 @@ PLANT_ERRORS = (-0.2, 0.0, 0.2)
 
 
 def _metrics(case, tr) -> dict:
+    """sim/optimise.py `metrics` under the study's names (peak_deflection_m -> peak_relative_m), with
+    the shoulder's residual RMS (the same window and formula applied to b) and F_s,max for a spring tip."""
     t, w, b = tr.t_star, tr.w_star, tr.base_star
-    last = t >= t[-1] - RESIDUAL_PERIODS - 1e-12
-    out = {"peak_relative_m": float(units.metres(case, np.max(np.abs(w - b)))),
-           "peak_tip_m": float(units.metres(case, np.max(np.abs(w)))),
-           "residual_rms_m": float(units.metres(case, math.sqrt(float(np.mean(w[last] ** 2))))),
-           "shoulder_residual_rms_m": float(units.metres(case, math.sqrt(float(np.mean(b[last] ** 2)))))}
-    if case.groups.tip == "spring":
-        out["shear_force_n"] = float(np.max(np.abs(units.spring_force(case, w))))
+    m = optimise.metrics(case, t, w, b, RESIDUAL_PERIODS)
+    out = {"peak_relative_m": m["peak_deflection_m"], "peak_tip_m": m["peak_tip_m"],
+           "residual_rms_m": m["residual_rms_m"],
+           "shoulder_residual_rms_m": optimise.metrics(case, t, b, b, RESIDUAL_PERIODS)["residual_rms_m"]}
+    if m["shear_force_n"] is not None:  # a spring tip
+        out["shear_force_n"] = m["shear_force_n"]
     return out
-
-
-def _train(pulse, shaper, timestep: float, steps: int, start: int) -> np.ndarray:
-    return shaping.train_steps(pulse, shaper, timestep=timestep, steps=steps, start=start)
 
 
 def robustness(case_name: str, errors, kinds=KINDS) -> dict[str, Any]:
@@ -73,10 +69,10 @@ def robustness(case_name: str, errors, kinds=KINDS) -> dict[str, Any]:
     for kind in kinds:
         for e in errors:
             sh = shaping.for_holder(kind, h, frequency_error=float(e))
-            tr = holder.trace(case, pulse_train=functools.partial(_train, case.pulse, sh))
+            tr = holder.trace(case, pulse_train=shaping.pulse_train(case.pulse, sh))
             m = _metrics(case, tr)
             row = {"shaper": kind, "frequency_error": float(e), **m,
-                   "predicted_residual": shaping.residual_of(sh, wn, zeta),
+                   "predicted_residual": shaping.residual(sh.times, sh.amplitudes, wn, zeta),
                    "duration_us": float(units.seconds(case, sh.duration)) * 1e6,
                    "centroid_delay_us": float(units.seconds(case, sh.centroid)) * 1e6}
             for k in m:
@@ -142,7 +138,7 @@ def feedback(case_name: str, gains=GAINS, errors=PLANT_ERRORS, *, case=None, ref
     for e in errors:
         c = plant(nominal, float(e))
         runs = [("none", 0.0, holder.trace(c)),
-                ("zvd", 0.0, holder.trace(c, pulse_train=functools.partial(_train, c.pulse, zvd)))]
+                ("zvd", 0.0, holder.trace(c, pulse_train=shaping.pulse_train(c.pulse, zvd)))]
         base = _metrics(c, runs[0][2])
         for control, g, tr in runs + [("velocity", float(g), None) for g in gains]:
             extra = {"peak_holder_force_n": 0.0, "saturated_fraction": 0.0}

@@ -16,7 +16,7 @@ import numpy as np
 
 import icsi_pipette.progress
 from icsi_pipette.compare import analytic, tilt
-from icsi_pipette.models import casefile
+from icsi_pipette.models import casefile, units
 from icsi_pipette.models.params import Case
 from icsi_pipette.renders import study_plots
 
@@ -90,11 +90,10 @@ def _compute(fills, alphas, ratios, output, bar) -> dict[str, Any]:
     for f in fills:
         c = tilt.variant(f"fig6_{f}", output=output)  # no tilt keys: the planar fig6 case
         peak = float(np.max(np.abs(analytic.trace(c).w_star)))
-        baseline[f] = {"peak_w_y": peak, "peak_F_N": float(c.physical.stiffness * c.physical.amplitude * peak)}
-        f0 = c.physical.frequency
+        baseline[f] = {"peak_w_y": peak, "peak_F_N": float(units.spring_force(c, peak))}
         orbits[f"{f}_tilted"] = _orbit(_tilted(f, ORBIT_ALPHA, ORBIT_RATIO, output))
         orbits[f"{f}_eccentric"] = _orbit(tilt.variant(f"fig6_{f}", output=output,
-                                                       excitation={**ECCENTRIC, "onset_time": ONSET_PERIODS / f0}))
+                                                       excitation={**ECCENTRIC, "onset_time": float(units.seconds(c, ONSET_PERIODS))}))
         bar.update()
     return {"alphas": alphas, "ratios": ratios, "fills": fills, "sweep": sweep, "baseline": baseline,
             "orbits": orbits, "wall_s": time.perf_counter() - t0}

@@ -36,20 +36,23 @@ periods = 3.0
 samples = 601
 """
 
-PROBLEM = """
+HEADER = """
 [problem]
-name = "tiny"
+name = "NAME"
 base = "small.toml"
 references = ["mercury", "empty"]
 residual_periods = 1.0
-[[variable]]
+"""
+# the damping c as the variable, matching the peak deflection to TARGET (PROBLEM's and FRONT's first objective)
+DAMPING_MATCH = """[[variable]]
 key = "medium.damping"
 bounds = [0.005, 0.05]
 [[objective]]
 metric = "peak_deflection"
 goal = "match"
 target = TARGET
-[optimizer]
+"""
+PROBLEM = HEADER.replace("NAME", "tiny") + DAMPING_MATCH + """[optimizer]
 seed = 3
 popsize = 8
 maxiter = 12
@@ -195,12 +198,14 @@ def test_bundled_problem_loads_and_constraints_bite():
 
 def test_cli_design_quick_on_the_small_problem(tmp_path, capsys):
     from icsi_pipette import cli
+    from icsi_pipette.sim import optimise
 
     path = write(tmp_path, problem=PROBLEM.replace("maxiter = 12", "maxiter = 2").replace("popsize = 8", "popsize = 3"),
                  target=1.5e-5)
     assert cli.main(["design", str(path), "--out", str(tmp_path / "o"), "--no-video"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["scenarios"]["main"]["objective"] < math.inf and (tmp_path / "o" / "history.png").is_file()
+    # the optimum is feasible: an infeasible or failed design scores PENALTY + its violation (sim/optimise.py)
+    assert out["scenarios"]["main"]["objective"] < optimise.PENALTY and (tmp_path / "o" / "history.png").is_file()
     assert (tmp_path / "o" / "main_trace.png").is_file()
     # the same designs on a process pool (sim/executors.py, one pool for the run): the same optimum
     assert cli.main(["design", str(path), "--out", str(tmp_path / "p"), "--no-video", "--workers", "2"]) == 0
@@ -221,21 +226,7 @@ def test_nelder_mead_with_restarts_finds_the_known_optimum(tmp_path):
     assert s["scenarios"]["main"]["optimum"]["medium.damping"] == pytest.approx(0.0173, rel=1e-6)
 
 
-FRONT = """
-[problem]
-name = "front"
-base = "small.toml"
-references = ["mercury", "empty"]
-residual_periods = 1.0
-front = true
-[[variable]]
-key = "medium.damping"
-bounds = [0.005, 0.05]
-[[objective]]
-metric = "peak_deflection"
-goal = "match"
-target = TARGET
-[[objective]]
+FRONT = HEADER.replace("NAME", "front") + "front = true\n" + DAMPING_MATCH + """[[objective]]
 metric = "residual_rms"
 goal = "minimize"
 [optimizer]
@@ -269,7 +260,8 @@ def test_front_of_a_known_trade_off_matches_the_grid_front(tmp_path):
     merc = terms(0.025)[1]  # the first reference (the base: mercury, c = 0.025): the residual's scale
     f[:, 1] /= merc
     nd = np.array([not np.any((f[:, 0] <= a) & (f[:, 1] <= b) & ((f[:, 0] < a) | (f[:, 1] < b))) for a, b in f])
-    assert grid[nd].min() == pytest.approx(0.0173, abs=grid[1] - grid[0]) and grid[nd].max() == 0.05
+    h, pareto = grid[1] - grid[0], grid[nd]
+    assert pareto.min() == pytest.approx(0.0173, abs=h) and pareto.max() == 0.05
 
     s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, video=False)
     fr = s["scenarios"]["main"]["front"]
@@ -288,8 +280,6 @@ def test_front_of_a_known_trade_off_matches_the_grid_front(tmp_path):
     # at c = 0.038, so the designs between are dominated by c = 0.05) to within one grid step h, the
     # grid's resolution of that set; both ways: every grid-front c has a front point within a tenth of
     # the set's extent (what a 6-run sweep of 5 x 7 designs each samples)
-    h, pareto = grid[1] - grid[0], grid[nd]
-    assert pareto.min() == pytest.approx(0.0173, abs=h) and pareto.max() == 0.05
     assert np.max(np.min(np.abs(cs[:, None] - pareto[None, :]), axis=1)) <= h + 1e-12
     assert np.max(np.min(np.abs(pareto[:, None] - cs[None, :]), axis=1)) < 0.1 * (pareto.max() - pareto.min())
     # MuJoCo + holder on the (evenly spaced) checked points, both values written; the plot and the CSV flag

@@ -68,8 +68,7 @@ def test_plucked_keyframe_rings_at_the_analytic_first_mode(tmp_path, name):
     t = model.opt.timestep * np.arange(1, steps + 1)
     measured = _ringing_frequency(t, y)
     # measured 5.3e-5 (fig4_empty), 5.5e-5 (fig4_mercury), 1.9e-5 (fig6_mercury): the pre-warped calibration
-    assert measured == pytest.approx(expected, rel=1e-2)
-    assert measured == pytest.approx(expected, rel=5e-4)
+    assert measured == pytest.approx(expected, rel=5e-4)  # inside the 1 %
     assert np.abs(data.qpos[model.joint("base_slide").qposadr[0]]) < 1e-3 * a0  # the servo holds the holder at 0
 
 

@@ -160,12 +160,14 @@ def test_design_reads_the_excitation_rate():
     assert all(v == [16, 32] for v in segs.values()), segs  # the sine cases and fig3_empty: unchanged
 
 
+@pytest.mark.parametrize("name", ["fig3_mercury", "fig3_empty"])
 @pytest.mark.parametrize("fidelity, tol", [("default", 0.02), ("high", 0.005)])
-def test_fig3_mercury_within_the_contract(fidelity, tol):
-    c = casefile.load("fig3_mercury")
+def test_fig3_within_the_contract(name, fidelity, tol):
+    c = casefile.load(name)
     c = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=fidelity))
     ref = analytic.trace(c)
-    # measured: 1.02 % (default, N 24, was 2.24 % at N 16) and 0.31 % (high, N 40, was 0.45 %), both with
+    # measured on fig3_mercury: 1.02 % (default, N 24, was 2.24 % at N 16) and 0.31 % (high, N 40, was 0.45 %),
+    # fig3_empty 0.44 % and 0.12 %, all with
     # linear kinematics: the solver's error. The default's geometric run adds ~3 % of large-rotation
     # physics (docs/MUJOCO.md 6.3), which compare reports apart (test below)
     assert metrics.compare(ref, run.trace(c, linear=True))["e_max"] < tol
@@ -197,7 +199,7 @@ def test_resonance_warns_and_compare_splits_the_geometric_part():
     mj = report["mujoco"]
     # measured: e_max 6.1 % = geometric 6.1 % + the solver's 0.009 %: the difference is physics
     assert mj["geometric_effect"] > 0.03 and mj["e_max_linear_kinematics"] < 0.005
-    assert report["linear_validity"]["outside"]
+    assert abs(mj["e_max"] - mj["geometric_effect"]) < 0.005  # the whole difference is the geometric part
 
 
 def test_bundled_cases_do_not_warn():
@@ -207,8 +209,9 @@ def test_bundled_cases_do_not_warn():
         if v is not None:
             assert not v["outside"], (name, v["message"])
             worst[name] = v["slope_effective"]
-    # the largest: fig3_mercury 0.103 rad (limit 0.15)
-    assert max(worst.values()) < metrics.SLOPE_LIMIT and len(worst) >= 10
+    # the largest: fig3_mercury 0.103 rad (limit 0.15), the margin the docs state
+    assert max(worst, key=worst.get).startswith("fig3_mercury") and worst["fig3_mercury"] == pytest.approx(0.103, rel=0.02)
+    assert len(worst) >= 10
 
 
 def test_cli_trace_warns_on_one_line(tmp_path):

@@ -36,7 +36,7 @@ def test_zv_closed_form_and_zero_residual(zeta):
     assert s.times == pytest.approx((0.0, math.pi / wd), abs=1e-15)
     assert s.amplitudes == pytest.approx((1 / (1 + k), k / (1 + k)), abs=1e-15)
     assert residual_amplitude(s.times, s.amplitudes, W0, zeta) < 1e-13
-    assert shaping.residual_of(s, W0) < 1e-13
+    assert shaping.residual(s.times, s.amplitudes, W0, zeta) < 1e-13
 
 
 @pytest.mark.parametrize("zeta", ZETAS)
@@ -50,7 +50,9 @@ def test_zvd_closed_form_zero_residual_and_zero_derivative(zeta):
     # a double zero: V(w0 (1 +- h)) = O(h^2), so dV/dw -> 0 (the ZV's slope is ~pi/2 per unit dw/w)
     for h in (1e-3, 1e-4):
         v = [residual_amplitude(s.times, s.amplitudes, W0, zeta, plant_omega=W0 * (1 + sg * h)) for sg in (-1, 1)]
-        assert max(v) / h < 3 * h * 10
+        # undamped, V = |(1 + e^{i pi (1 + h)}) / 2|^2 = sin^2(pi h / 2) <= (pi h / 2)^2; damping lowers it
+        # (0.92 and 0.77 of that here); 1 % for the integration's round-off
+        assert max(v) <= 1.01 * (math.pi * h / 2) ** 2
         zv = shaping.zv(W0, zeta)
         assert residual_amplitude(zv.times, zv.amplitudes, W0, zeta, plant_omega=W0 * (1 + h)) / h > 1.0
 
@@ -93,15 +95,12 @@ def test_cost_and_train_keep_the_impulse():
 
 def test_zv_on_the_holder_in_mujoco_cancels_the_shoulder_ringing():
     """The hook (sim/holder.py pulse_train): the heavy free holder shaped by ZV stops ringing after t2."""
-    import functools
-
     from icsi_pipette.models import casefile
     from icsi_pipette.sim import holder
 
     case = holder.with_holder(casefile.load("fig5_mercury"), mass_ratio=1e8).replace(periods=2.0, samples=1001)
     s = shaping.for_holder("zv", case.holder)
-    tr = holder.trace(case, pulse_train=functools.partial(
-        lambda p, sh, dt, k, st: shaping.train_steps(p, sh, timestep=dt, steps=k, start=st), case.pulse, s))
+    tr = holder.trace(case, pulse_train=shaping.pulse_train(case.pulse, s))
     ref = holder.trace(case)
     late = tr.t_star > 0.6
     assert np.max(np.abs(tr.base_star[late])) < 2e-3 * np.max(np.abs(ref.base_star[late]))
