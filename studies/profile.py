@@ -91,15 +91,13 @@ def partial_fill(out_dir: pathlib.Path, *, quick: bool = False, progress: bool |
 
     L_f = 0 is the empty case itself; the limits are checked against the bundled cases (summary
     "limits"). Writes variant_partial_fill.png. progress: a bar (None: on a terminal only)."""
-    with icsi_pipette.progress.bar(2 * (3 if quick else 21) + 1, "partial-fill", progress=progress, unit="case") as bar:
-        return _partial_fill(out_dir, quick=quick, bar=bar)
-
-
-def _partial_fill(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
-    t_wall = time.perf_counter()
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     fractions = np.linspace(0.0, 1.0, 3 if quick else 21)
+    with icsi_pipette.progress.bar(2 * len(fractions) + 1, "partial-fill", progress=progress, unit="case") as bar:
+        return _partial_fill(pathlib.Path(out_dir), fractions, quick=quick, bar=bar)
+
+
+def _partial_fill(out_dir: pathlib.Path, fractions: np.ndarray, *, quick: bool, bar) -> dict[str, Any]:
+    t_wall = time.perf_counter()
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
         tip = _case(f"{fig}_mercury", quick=quick).physical.length
@@ -130,15 +128,13 @@ def taper(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | None =
     """Tip outer diameter Do_tip / Do from 1 down to 0.4 (Di / Do = 0.8 kept), empty and mercury,
     free tip in liquid (fig5) and spring tip (fig6). Writes variant_taper.png. progress: a bar
     (None: on a terminal only)."""
-    with icsi_pipette.progress.bar(4 * (3 if quick else 13) + 1, "taper", progress=progress, unit="case") as bar:
-        return _taper(out_dir, quick=quick, bar=bar)
-
-
-def _taper(out_dir: pathlib.Path, *, quick: bool, bar) -> dict[str, Any]:
-    t_wall = time.perf_counter()
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     ratios = np.linspace(1.0, 0.4, 3 if quick else 13)
+    with icsi_pipette.progress.bar(4 * len(ratios) + 1, "taper", progress=progress, unit="case") as bar:
+        return _taper(pathlib.Path(out_dir), ratios, quick=quick, bar=bar)
+
+
+def _taper(out_dir: pathlib.Path, ratios: np.ndarray, *, quick: bool, bar) -> dict[str, Any]:
+    t_wall = time.perf_counter()
     series: dict[str, dict[str, list]] = {}
     for fig in (FREE, SPRING):
         for fill in ("empty", "mercury"):
