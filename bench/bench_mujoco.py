@@ -30,11 +30,12 @@ from icsi_pipette.sim import chain_design
 SCAN_CASES = ("fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury")
 SCAN_SEGMENTS = (6, 8, 10, 16, 24, 32, 48, 64, 80)
 VARIANTS = ("plain", "calibrated")
-LINEAR_SEGMENTS = (16, 24, 32)  # the calibrated chain with linear kinematics (`high` fidelity's), full scan
+LINEAR_SEGMENTS = (16, 24, 32)  # the calibrated chain with linear kinematics (the default), full scan
 TARGETS = (0.02, 0.005)
 SHORT_S = 0.5  # runs shorter than this are repeated (min of 3): timer noise and scheduling
 SKIP_AFTER_S = 60.0  # a (case, variant) whose last run took longer stops its N ladder (full run < 15 min)
 PAPER = ["fig4_empty", "fig4_mercury", "fig5_empty", "fig5_mercury", "fig6_empty", "fig6_mercury"]
+FIDELITY_CASES = ("fig3_empty", "fig3_mercury", *PAPER, "indent65_empty")  # every paper case (section 9)
 
 
 def _row(cells) -> str:
@@ -89,7 +90,7 @@ def point(c: Case, ref, *, segments: int, variant: str, repeat: int | None = Non
     sim.run.trace including design, calibration and model build (caches cleared), min over repeats
     (repeat None: 1, or 3 when the first run is shorter than SHORT_S); e_max etc. against `ref`;
     the design's omega_max and stability limit 2/omega_max (with drag) and dt / limit. linear: the
-    kinematics (None: the fidelity's, geometric at default); linear rows are labelled '<variant> linear'."""
+    kinematics (None: the case's, linear unless it says geometric); linear rows are labelled '<variant> linear'."""
     cc = c.replace(mujoco=dataclasses.replace(c.mujoco, segments=segments))
     walls, cpus, tr = [], [], None
     with chain_variant(variant):
@@ -118,10 +119,9 @@ def point(c: Case, ref, *, segments: int, variant: str, repeat: int | None = Non
 
 def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: tuple[int, ...] | None = None,
         variants: tuple[str, ...] = VARIANTS, linear_segments: tuple[int, ...] | None = None, log=None) -> list[dict]:
-    """The scan N x {plain, calibrated} per case, default fidelity (geometric kinematics: the true
-    a0/L, as the peers run), then the calibrated chain with linear kinematics (the `high`
-    fidelity's: the linear PDE of the reference, without the large-rotation floor) at
-    linear_segments. quick: fig5_mercury, N = 10, 16, 24 (linear: 16). A (case, variant) whose
+    """The scan N x {plain, calibrated} per case with geometric kinematics (the true a0/L, as the
+    peers run), then the calibrated chain with linear kinematics (the default: the linear PDE of
+    the reference, without the large-rotation floor) at linear_segments. quick: fig5_mercury, N = 10, 16, 24 (linear: 16). A (case, variant) whose
     last run exceeded SKIP_AFTER_S gets a `skipped` row for the larger N."""
     rows: list[dict] = []
     cases = cases or (("fig5_mercury",) if quick else SCAN_CASES)
@@ -136,7 +136,7 @@ def run(quick: bool = False, *, cases: tuple[str, ...] | None = None, segments: 
                 if last > SKIP_AFTER_S:
                     rows.append({"case": name, "variant": variant, "N": n, "skipped": f"previous N took {last:.0f} s"})
                     continue
-                r = point(c, ref, segments=n, variant=variant)
+                r = point(c, ref, segments=n, variant=variant, linear=False)
                 last = r["wall_s"]
                 rows.append(r)
                 if log:
@@ -168,6 +168,30 @@ def frontier(rows: list[dict], targets: tuple[float, ...] = TARGETS) -> list[dic
                 entry[f"run_{tgt:g}"] = f"{best['variant']} N={best['N']}" if best else None
             out.append(entry)
     return out
+
+
+def fidelity_rows(cases: tuple[str, ...] = FIDELITY_CASES, *, repeat: int = 3, log=None) -> list[dict]:
+    """Per paper case and fidelity: the automatic design (N raised for the excitation's rate or a
+    stiff spring; the case's kinematics, linear) against the base design of the same fidelity in the
+    same process (N = chain_design.SEGMENTS[fidelity], geometric kinematics): N, steps, wall
+    (caches cleared; the two interleaved, min of `repeat`), e_max against the analytic trace, and the
+    cost ratio auto / base."""
+    rows = []
+    for name in cases:
+        c = casefile.load(name)
+        ref = analytic.trace(c)
+        for fid in ("default", "high"):
+            cf = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=fid))
+            runs = [(point(cf, ref, segments=None, variant="calibrated", repeat=1),
+                     point(cf, ref, segments=chain_design.SEGMENTS[fid], variant="calibrated", repeat=1, linear=False))
+                    for _ in range(repeat)]  # interleaved: the host's load drifts alike for both
+            auto, base = (min((r[i] for r in runs), key=lambda r: r["wall_s"]) for i in (0, 1))
+            rows.append({"case": name, "fidelity": fid, "auto": auto, "base": base,
+                         "cost_ratio": auto["wall_s"] / base["wall_s"]})
+            if log:
+                log(f"{name:<15} {fid:<7} auto N={auto['N']} {auto['wall_s']:.3f}s e_max={auto['e_max']:.3%}  "
+                    f"base N={base['N']} {base['wall_s']:.3f}s e_max={base['e_max']:.3%}")
+    return rows
 
 
 def _scan_line(r: dict) -> str:

@@ -7,8 +7,8 @@
 Sections: 1 analytic trace, 2 numerical solver, 3 MuJoCo chain N x {plain, calibrated} and the
 error-vs-cost frontier, 4 cost model (wall ~ N^a, ~ T^b, dt against the stability limit),
 5 peers at matched accuracy (flexcomp; PyElastica if installed), 6 sweep throughput,
-7 headline ratios. Every time is time.perf_counter wall time in this process (short runs: min of
-3), all ratios from this one run. One BLAS thread (set before numpy loads). The full run writes
+7 headline ratios, 8 compiled drag, 9 the paper cases at each fidelity. Every time is
+time.perf_counter wall time in this process (short runs: min of 3), all ratios from this one run. One BLAS thread (set before numpy loads). The full run writes
 bench/RESULTS.md atomically; --quick writes only with --out (it must not replace the full table).
 """
 
@@ -181,15 +181,33 @@ def section_mujoco(quick: bool, log) -> tuple[str, list[dict], list[dict]]:
             ". (Where the calibrated chain plateaus this is the large-rotation floor of the geometric kinematics, "
             "docs/MUJOCO.md 6.3, not discretisation error.)"
             if odd else "\n\ne_max decreases (or stays within 1 %) with N on every case and chain.")
-    text = (t + note + "\n\nDefault fidelity, geometric kinematics (the true a0/L = 0.0109, as the peers run; "
-            "`calibrated linear`: the same chain with linear kinematics, displacements x 0.01 as the `high` fidelity "
-            "runs, i.e. the linear PDE of the reference without the chain's large-rotation effect), "
+    text = (t + note + "\n\nGeometric kinematics (the true a0/L = 0.0109, as the peers run; "
+            "`calibrated linear`: the same chain with linear kinematics, displacements x 0.01 as every fidelity "
+            "runs by default, i.e. the linear PDE of the reference without the chain's large-rotation effect), "
             "automatic dt (0.75 x the stability limit, snapped to divide the output interval 0.002), 6 periods, "
             "3001 samples. wall: sim.run.trace including design, calibration (caches cleared) and model build; "
             "steps/s = steps / wall. e_max = max|w_mj - w_an| / max|w_an| at the tip. `runs`: min of that many.\n\n"
             "**Error-versus-cost frontier** (least wall time of a run in the table reaching the target):\n\n" + tf)
     log(text)
     return text, rows, front
+
+
+def section_fidelity(quick: bool, log) -> str:
+    rows = bench_mujoco.fidelity_rows(("fig3_mercury", "fig4_mercury") if quick else bench_mujoco.FIDELITY_CASES,
+                                      log=lambda s: log("  " + s))
+    body = [[r["case"], r["fidelity"], r["auto"]["N"], r["auto"]["steps"], f"{r['auto']['wall_s']:.3g}",
+             _pct(r["auto"]["e_max"]), r["base"]["N"], f"{r['base']['wall_s']:.3g}", _pct(r["base"]["e_max"]),
+             f"{r['cost_ratio']:.2f}"] for r in rows]
+    t = _table(["case", "fidelity", "N", "steps", "wall [s]", "e_max", "base N", "base wall [s]",
+                "base e_max (geometric)", "wall / base"], body)
+    text = ("The paper cases as `pipette trace --method mujoco` runs them (the automatic design: N raised where "
+            "the excitation's rate or a stiff tip spring needs it, `sim/chain_design.py`; linear kinematics) "
+            "against the same fidelity's base design in the same process (N = 16 / 32, no raise, geometric "
+            "kinematics: the true a0/L). wall: sim.run.trace including design and calibration (caches "
+            "cleared; the two interleaved, min of 3); e_max against the analytic trace at the tip; the default's "
+            "contract is 2 %, the high fidelity's 0.5 %.\n\n" + t)
+    log(text)
+    return text
 
 
 def _fit(x, y) -> tuple[float, float]:
@@ -341,7 +359,6 @@ def _cpu_of(peer_rows: list[dict], f: dict, tgt: float) -> float:
 
 
 def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[str]]:
-    lines = []
     ours_best = {f["case"]: f for f in front if f["variant"] == "best"}
     pf = bench_peers.frontier(peer_rows, key="wall_s") if peer_rows else []
     body = []
@@ -398,7 +415,7 @@ def section_headline(solver_rows, mj_rows, front, peer_rows) -> tuple[str, list[
         goal.append(f"{name}: {_s(w)} ({o['run_0.02'] or '-'}){' < 1 s' if w is not None and w < 1 else ''}")
     lin = [f"{f['case']}: 2 % in {_s(f['wall_0.02'])}, 0.5 % in {_s(f['wall_0.005'])} (best {_pct(f['best_e_max'])})"
            for f in front if f["variant"] == "calibrated linear"]
-    lin_text = ("\n\nOurs with linear kinematics (`calibrated linear`, the `high` fidelity's; not the peers' amplitude, "
+    lin_text = ("\n\nOurs with linear kinematics (`calibrated linear`, the default kinematics; not the peers' amplitude, "
                 "so not in the ratios): " + "; ".join(lin) + "." if lin else "")
     text = (f"**Ours vs each peer at matched accuracy** (same cases, same run; ours = the best of plain/calibrated at "
             f"the true amplitude, often already at the smallest N of the scan; CPU = process time, robust to the other "
@@ -458,6 +475,9 @@ def main(argv: list[str] | None = None) -> int:
             f"and no drag, min of interleaved runs (bench/bench_drag.py):\n\n{bench_drag.table(rows)}")
     log(text)
     sections.append(f"{h}\n\n{text}")
+
+    h = head(9, "Paper cases at each fidelity")
+    sections.append(f"{h}\n\n{section_fidelity(a.quick, log)}")
 
     total = time.perf_counter() - t0
     mtext = _machine_md(mach, os.getloadavg(), total, a.quick)

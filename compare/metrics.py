@@ -94,7 +94,7 @@ def linear_validity(case) -> dict | None:
                f"{s_eff:.3g} rad)" if s_eff > SLOPE_LIMIT >= slope else "")
         msg = (f"warning: {case.name} leaves Euler-Bernoulli's small-deflection range: the linear prediction reaches "
                f"|w - b|/L = {deflection:.3g} and slope {slope:.3g} rad{why} (limits {DEFLECTION_LIMIT:g} and "
-               f"{SLOPE_LIMIT:g} rad, docs/PHYSICS.md); a geometric solution (MuJoCo's default chain) then differs "
-               f"from the linear PDE by physics, not solver error")
+               f"{SLOPE_LIMIT:g} rad, docs/PHYSICS.md); the linear PDE every solver here solves then leaves out "
+               f"physics that MuJoCo's chain shows with [mujoco] kinematics = \"geometric\"")
     return {"deflection": deflection, "slope": slope, "load_factor": load, "slope_effective": s_eff,
             "geometric_estimate": GEOMETRIC_GAIN * s_eff**2, "outside": outside, "message": msg}

@@ -16,7 +16,7 @@ import numpy as np
 
 from icsi_pipette.errors import CaseError, PipetteError, SimulationError
 from icsi_pipette.models import casefile
-from icsi_pipette.models.params import FIDELITIES, Case, Groups
+from icsi_pipette.models.params import FIDELITIES, KINEMATICS, Case, Groups
 from icsi_pipette.renders import backend
 from icsi_pipette.results import Comparison, Mode, Trace
 
@@ -59,13 +59,16 @@ def modes(case: Case, method: str = "analytic", *, count: int = 10, segments: in
 
 
 def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segments: int | None = None,
-          fidelity: str | None = None, progress: bool | None = None, judge: bool = True) -> Trace:
+          fidelity: str | None = None, kinematics: str | None = None, progress: bool | None = None,
+          judge: bool = True) -> Trace:
     """The lateral deflection w(station, t) of the tip on the case's time grid.
 
     method: "analytic", "numeric", "mujoco" (prescribed base) or "holder" (MuJoCo on the holder's
     lateral mode driven by the piezo pulse; the documented defaults when the case has no [holder]).
     station: x* = x / L in [0, 1] (1: the tip). segments: N of the MuJoCo chain (default: the
-    design's). fidelity: "default" | "high", overriding the case's [mujoco] fidelity.
+    design's). fidelity: "default" | "high", overriding the case's [mujoco] fidelity. kinematics:
+    "linear" (the linear PDE, as every other method) | "geometric" (the true a0/L: the chain's large
+    rotations), overriding the case's [mujoco] kinematics (mujoco and holder).
     judge: record in meta["linear_validity"] whether the case stays in Euler-Bernoulli's
     small-deflection range (docs/PHYSICS.md; outside it, its "message" says so in one line).
     Returns a Trace: t_star, w_star, base_star (S,) and, for a physical case, t_s [s], w_m [m],
@@ -75,10 +78,11 @@ def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segment
 
     from icsi_pipette.sim import solvers
 
-    if fidelity is not None:
-        if fidelity not in FIDELITIES:
-            raise CaseError(f"fidelity {fidelity!r}: accepted: {', '.join(FIDELITIES)}")
-        case = case.replace(mujoco=dataclasses.replace(case.mujoco, fidelity=fidelity))
+    for key, value, accepted in (("fidelity", fidelity, FIDELITIES), ("kinematics", kinematics, KINEMATICS)):
+        if value is not None:
+            if value not in accepted:
+                raise CaseError(f"{key} {value!r}: accepted: {', '.join(accepted)}")
+            case = case.replace(mujoco=dataclasses.replace(case.mujoco, **{key: value}))
     return solvers.trace(case, method, station=station, segments=segments, progress=progress, judge=judge)
 
 

@@ -17,6 +17,7 @@ TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
 STUDY_NAMES = ("partial-fill", "taper", "nonlinear-drag", "tilt", "holder", "shaping")
 MODE_METHODS = ("analytic", "numeric", "mujoco")
 FIDELITIES = ("default", "high")  # models/params.py FIDELITIES
+KINEMATICS = ("linear", "geometric")  # models/params.py KINEMATICS
 # the suffixes each written file may have (checked before any work: a wrong one is a one-line error)
 SUFFIXES = {"trace": (".csv", ".npz"), "export-mjcf": (".xml",), "render": (".mp4", ".gif"), "compare": (".png",)}
 SEGMENTS_HELP = "N hinged segments of the MuJoCo chain (default: the case's [mujoco] segments, else the fidelity's)"
@@ -119,7 +120,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
 
     _check_out("trace", args.out)
     c = _case(args.case)
-    tr = api.trace(c, args.method, station=args.station, segments=args.segments, fidelity=args.fidelity)
+    tr = api.trace(c, args.method, station=args.station, segments=args.segments, fidelity=args.fidelity,
+                   kinematics=args.kinematics)
     _say(tr.meta["linear_validity"])
     meta = {"case": c.name, **tr.header()}
     cols = tr.columns()
@@ -291,8 +293,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
     s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.add_argument("--fidelity", choices=FIDELITIES,
-                   help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments, geometric "
-                        "kinematics) or high (32, linear kinematics); default: the case's")
+                   help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments) or high "
+                        "(32), each raised where the case needs it; default: the case's")
+    s.add_argument("--kinematics", choices=KINEMATICS,
+                   help="MuJoCo kinematics, overriding the case's [mujoco] kinematics: linear (the linear PDE, as "
+                        "every other method) or geometric (the true a0/L: the chain's large rotations); "
+                        "default: the case's")
     s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns: t_star, w_star, base_star and, for a "
                         "physical case, t_s [s], w_m and base_m [m])")
     s.set_defaults(func=cmd_trace)

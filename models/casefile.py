@@ -30,6 +30,7 @@ from icsi_pipette.models.params import (
     HOLDER_COUPLING,
     HOLDER_MASS_KG,
     HOLDER_MASS_RATIO,
+    KINEMATICS,
     PULSE_REPETITION_HZ,
     PULSE_SHAPES,
     PULSE_WIDTH_S,
@@ -153,6 +154,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
     mj = Table("mujoco", data.get("mujoco", {}), where)
     segments = mj.integer("segments", None, lo=2, hi=2000)
     fidelity = mj.choice("fidelity", FIDELITIES, "default")
+    kinematics = mj.choice("kinematics", KINEMATICS, "linear")
     dt_s = mj.number("timestep", None, lo=0.0, lo_open=True)
     dt_star = mj.number("timestep_star", None, lo=0.0, lo_open=True)
     if dt_s is not None and dt_star is not None:
@@ -171,9 +173,10 @@ def from_dict(data: dict[str, Any], *, where: str = "<case>", name: str = "case"
             raise CaseError(f"{where}: [holder]: not supported together with the 3D keys (out_of_plane / tilt): "
                             "the holder drives the base in y only")
         holder, pulse = _read_holder_pulse(data, groups, physical, where)
+    settings = MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity, kinematics=kinematics)
     return Case(name=name, groups=groups, base=base, periods=periods, samples=samples, physical=physical,
-                mujoco=MujocoSettings(segments=segments, timestep_star=dt_star, fidelity=fidelity), source=where,
-                holder=holder, pulse=pulse, profile=profile, tilt=tilt, drag=drag, description=description or "",
+                mujoco=settings, source=where, holder=holder, pulse=pulse, profile=profile, tilt=tilt, drag=drag,
+                description=description or "",
                 reread=functools.partial(_reread, copy.deepcopy(data), where, name, base_dir))
 
 

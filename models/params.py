@@ -18,6 +18,9 @@ from icsi_pipette.models.excitation import BaseMotion
 
 TIPS = ("free", "spring", "pinned")
 FIDELITIES = ("default", "high")
+# MuJoCo's kinematics: "linear" (displacements x units.LINEAR_SCALE: the linear PDE every solver here solves)
+# or "geometric" (the true a0/L: the chain's large rotations, physics the linear PDE leaves out)
+KINEMATICS = ("linear", "geometric")
 
 
 # ----------------------------------------------------------------------------- groups
@@ -242,6 +245,7 @@ class MujocoSettings:
     segments: int | None = None  # N hinged capsules; None = the fidelity's default
     timestep_star: float | None = None  # dt in units of 1/f0; None = automatic
     fidelity: str = "default"
+    kinematics: str = "linear"  # KINEMATICS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,11 +8,12 @@ Model units are the paper's scaled units:
     mass     rhoA L       (the tip's mass is 1; rhoA = glass wall + fill)
 
 so in the model EI = lam, the fluid damping per length c = kappa, the axial follower force T = zeta
-and the tip spring k_L = lam phi. Displacements are geometric: the model base moves by a0/L per
-unit w* (the paper's 12 um / 1.1 mm = 0.0109), so rotations are the true ones and the chain's
-geometric nonlinearity stays realistic; traces are divided by a0/L. The `high` fidelity uses
-"linear" kinematics instead (a0/L x LINEAR_SCALE per unit w*): the same chain, reproducing the
-linear PDE; the difference between the two is the physical large-rotation effect (docs/MUJOCO.md).
+and the tip spring k_L = lam phi. Displacements ([mujoco] kinematics): "linear" (the default) moves
+the model base by a0/L x LINEAR_SCALE per unit w*, so the chain's rotations are 1e-2 of the true ones
+and it solves the linear PDE every other solver here solves; "geometric" moves it by the true a0/L
+(the paper's 12 um / 1.1 mm = 0.0109), so rotations are the true ones and the chain's large-rotation
+effect, physics the linear PDE leaves out, is in the run (docs/MUJOCO.md section 6.3). Traces are
+divided by the model amplitude either way.
 
 Group-only cases ([scaled]) have no SI values; they use the paper's nominal geometry
 (L = 1.1 mm, Do = 10 um, Di = 8 um, a0 = 12 um) for the radii drawn and the amplitude only;

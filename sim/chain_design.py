@@ -33,9 +33,6 @@ BANDWIDTH_SEGMENTS_MAX = 64  # cost ~ N^2-3: beyond this the fast step is the us
 # flutter/divergence load (docs/MUJOCO.md section 6.6; at 1 - 1e-6 no start converges)
 MUJOCO_LOAD_FRACTION = 0.9999
 PROFILE_SEGMENTS = {"default": 32, "high": 64}  # profiled section: integrated (plain) chain (docs/variants/profile.md)
-# kinematics per fidelity: "geometric" (true a0/L, the chain's large-rotation effects included) or
-# "linear" (a0/L x units.LINEAR_SCALE: the linear PDE, the contract every other solver implements)
-KINEMATICS = {"default": "geometric", "high": "linear"}
 STABILITY_MARGIN = 0.75  # automatic dt = margin * (stable limit of semi-implicit Euler)
 # automatic dt also keeps kappa dt <= DRAG_STEP: the explicit drag's error grows ~ (kappa dt)^2..3, and
 # 0.07 keeps the heaviest Fig. 7 damping within the 2 % contract (docs/MUJOCO.md, the drag-step rule)

@@ -9,6 +9,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from icsi_pipette.compare import metrics
+from icsi_pipette.errors import SimulationError
 from icsi_pipette.models.params import Case, planar_only
 from icsi_pipette.results import Comparison
 from icsi_pipette.sim import run, solvers
@@ -41,22 +42,32 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
         entry = {**metrics.compare(ref, tr), "wall_s": time.perf_counter() - t0}
         if name == "mujoco":
             entry |= {k: tr.meta.get(k) for k in MUJOCO_META}
-            if tr.meta.get("kinematics") == "geometric" and validity.get("outside") is not None and (
+            if validity.get("outside") is not None and (
                     validity["outside"] or validity["geometric_estimate"] > metrics.GEOMETRIC_NOTE):
-                entry |= _geometric_split(case, station, segments, ref, tr)
+                entry |= _kinematics_split(case, station, segments, ref, tr)
         report[name] = entry
         traces[name] = tr
     return Comparison(report=report, reference=ref, traces=traces)
 
 
-def _geometric_split(case: Case, station: float, segments: int | None, ref, geometric) -> dict[str, Any]:
-    """The MuJoCo difference split into what it is: the same chain with linear kinematics against the
-    reference (the solver's error: e_max_linear_kinematics) and the geometric run against that linear
-    one (geometric_effect: large rotations, physics the linear PDE leaves out; relative to the
+def _kinematics_split(case: Case, station: float, segments: int | None, ref, tr) -> dict[str, Any]:
+    """The MuJoCo difference split into what it is, from the same chain run with the other kinematics:
+    the linear chain against the reference (the solver's own error: e_max_linear_kinematics), the
+    geometric chain against it (e_max_geometric), and the geometric run against the linear one
+    (geometric_effect: large rotations, physics the linear PDE leaves out; relative to the
     reference's peak)."""
-    lin = run.trace(case, station=station, segments=segments, linear=True)
+    linear = tr.meta["kinematics"] == "linear"
+    try:
+        other = run.trace(case, station=station, segments=segments, linear=not linear)
+    except SimulationError as e:  # e.g. a base amplitude beyond the geometric chain's reach: the run stands
+        return {"geometric_note": f"no {'geometric' if linear else 'linear'} run to split e_max: {e}"}
+    lin, geo = (tr, other) if linear else (other, tr)
     scale = float(np.max(np.abs(ref.w_star)))
+    note = ("e_max is the linear chain's (the solver's own error); geometric_effect is the chain at the true "
+            "amplitude against it: large rotations, physics the linear PDE leaves out, not solver error") if linear else (
+            "e_max includes geometric_effect: the chain's large rotations against the linear PDE (physics, not "
+            "solver error); the solver's own error is e_max_linear_kinematics")
     return {"e_max_linear_kinematics": metrics.compare(ref, lin)["e_max"],
-            "geometric_effect": float(np.max(np.abs(geometric.w_star - lin.w_star)) / scale),
-            "geometric_note": "e_max includes geometric_effect: the chain's large rotations against the linear "
-                              "PDE (physics, not solver error); the solver's own error is e_max_linear_kinematics"}
+            "e_max_geometric": metrics.compare(ref, geo)["e_max"],
+            "geometric_effect": float(np.max(np.abs(geo.w_star - lin.w_star)) / scale),
+            "geometric_note": note}

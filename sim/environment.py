@@ -44,6 +44,7 @@ the 6 kHz tip plays one period per second); without a display it raises `ViewerU
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 import os
 import sys
@@ -231,7 +232,7 @@ def environment(case: Case, *, control: str = "prescribed", segments: int | None
     the action a lateral force on it in units of k_h a0). segments: N of the chain (default: the
     case's design). time_limit: episode length in t* (default case.periods; rounded up to whole
     output intervals). random: a seed or np.random.RandomState (PipetteTask.random).
-    Kinematics: the case's fidelity's (sim/run.py kinematics_linear). 3D cases are refused.
+    Kinematics: the case's [mujoco] kinematics (sim/run.py kinematics_linear). 3D cases are refused.
     """
     if control not in CONTROLS:
         raise PipetteError(f"environment: control {control!r} (accepted: {', '.join(CONTROLS)})")
@@ -318,10 +319,13 @@ def require_display() -> None:
 
 def view(case: Case, *, control: str = "prescribed", segments: int | None = None) -> None:
     """Open dm_control.viewer on `environment(case, control=control)`, playing: the driven tip in real
-    time of t* (one forcing period per second; the holder control with the null action); the episode
-    stops after case.periods, Backspace restarts it. Blocks until the window closes. ViewerUnavailable (one
-    line) without a display or when the window cannot be created."""
+    time of t* (one forcing period per second; the holder control with the null action) with geometric
+    kinematics (the true a0/L); the episode stops after case.periods, Backspace restarts it. Blocks
+    until the window closes. ViewerUnavailable (one line) without a display or when the window cannot
+    be created."""
     require_display()
+    # a picture at the true amplitude, like render and the exported MJCF (linear kinematics would be 1e-2 of it)
+    case = case.replace(mujoco=dataclasses.replace(case.mujoco, kinematics="geometric"))
     env = environment(case, control=control, segments=segments)
     from dm_control.viewer import application
 

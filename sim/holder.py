@@ -51,7 +51,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
              pulse_train: Callable[[float, int, int], np.ndarray] | None = None) -> HolderRun:
     """Apply the case's pulse to the holder (at rest, chain at rest) and record the stations.
 
-    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the fidelity's.
+    linear: units.LINEAR_SCALE kinematics (the linear PDE) or the true a0/L; None = the case's [mujoco] kinematics.
     pulse_train(timestep, steps, start) -> (steps,): the unit-peak axial pulse train's step averages
     in place of models/holder.py axial_steps of the case's pulse (e.g. an input-shaped train,
     models/shaping.py train_steps); the peak force (impulse for width 0) is still the case's."""

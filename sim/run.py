@@ -77,14 +77,14 @@ def _clock(case: Case, ph: physics.Physics, linear: bool) -> _Clock:
     if amp > 1.0:  # MuJoCo would go unstable on the first steps and print its own warnings
         raise SimulationError(f"{case.name}: base amplitude a0 = {amp:.3g} L: the base moves further than the tip "
                               "is long, beyond the chain's geometric kinematics; check the case file's units (SI) "
-                              "or use [mujoco] fidelity = \"high\" (linear kinematics)")
+                              "or use [mujoco] kinematics = \"linear\"")
     return _Clock(dt=dt, amp=amp, t_out=t_out,
                   steps=int(math.ceil(t_out[-1] / dt - 1e-9)), stride=stride)
 
 
 def kinematics_linear(case: Case, linear: bool | None) -> bool:
-    """linear kinematics: as asked, else the case's fidelity's (chain_design.KINEMATICS)."""
-    return chain_design.KINEMATICS[case.mujoco.fidelity] == "linear" if linear is None else linear
+    """linear kinematics: as asked, else the case's [mujoco] kinematics (models/params.py KINEMATICS)."""
+    return case.mujoco.kinematics == "linear" if linear is None else linear
 
 
 def check_stations(stations: Sequence[float]) -> np.ndarray:
@@ -131,7 +131,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     """Drive the holder through the case's base history and record the stations (x* in [0, 1]).
 
     ph: a loaded model to run (sim/physics.py; default: the case's design). linear: displacements
-    shrunk by units.LINEAR_SCALE (the linear PDE) or the true a0/L (geometric); None = the fidelity's.
+    shrunk by units.LINEAR_SCALE (the linear PDE) or the true a0/L (geometric); None = the case's [mujoco] kinematics.
     """
     if case.tilt is not None:
         return _simulate_3d(case, stations=stations, segments=segments, ph=ph, progress=progress, linear=linear)

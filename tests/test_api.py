@@ -81,6 +81,13 @@ def test_trace_fidelity_overrides_the_case():
     assert high.meta["segments"] == 32 and high.meta["kinematics"] == "linear"
     with pytest.raises(ip.CaseError, match="fidelity"):
         ip.trace(c, "mujoco", fidelity="best")
+    lin, geo = ip.trace(c, "mujoco"), ip.trace(c, "mujoco", kinematics="geometric")
+    assert (lin.meta["kinematics"], geo.meta["kinematics"]) == ("linear", "geometric")
+    assert geo.meta["model_amplitude"] == pytest.approx(lin.meta["model_amplitude"] * 100)  # the true a0/L
+    # one period of fig4_empty: the chain's large rotations move the trace, by less than the default's 2 %
+    assert 0 < np.max(np.abs(geo.w_star - lin.w_star)) < 0.02 * np.max(np.abs(lin.w_star))
+    with pytest.raises(ip.CaseError, match="kinematics 'exact': accepted: linear, geometric"):
+        ip.trace(c, "mujoco", kinematics="exact")
 
 
 def test_compare_reports_the_distances_and_plots(tmp_path):

@@ -118,6 +118,8 @@ BAD = [
     ({"output": {"periods": 0}}, "output.periods"),
     ({"mujoco": {"segments": 1}}, "mujoco.segments"),
     ({"mujoco": {"timestep": -1e-8}}, "mujoco.timestep"),
+    ({"mujoco": {"kinematics": "exact"}}, "mujoco.kinematics"),
+    ({"mujoco": {"fidelity": "best"}}, "mujoco.fidelity"),
     ({"actuator": {"mass": 1.0}}, "[actuator]"),  # [holder] became a table (docs/HOLDER.md)
 ]
 

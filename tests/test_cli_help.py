@@ -110,7 +110,9 @@ def test_trace_segments_and_fidelity(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["segments"] == 8
     assert cli.main(["trace", "fig4_mercury", "--method", "mujoco", "--fidelity", "high", "--out", str(out)]) == 0
     meta = json.loads(capsys.readouterr().out)
-    assert meta["kinematics"] == "linear"  # chain_design.KINEMATICS["high"]
+    assert meta["kinematics"] == "linear" and meta["segments"] == 32
+    assert cli.main(["trace", "fig4_mercury", "--method", "mujoco", "--kinematics", "geometric", "--out", str(out)]) == 0
+    assert json.loads(capsys.readouterr().out)["kinematics"] == "geometric"
 
 
 def test_modes_gives_hz_for_a_physical_case(capsys):

@@ -82,6 +82,9 @@ def test_the_cli_and_the_api_name_the_registries_methods():
 
     assert set(cli.SUFFIXES["render"]) == set(video.FORMATS) and cli.VIEW_CONTROLS == environment.CONTROLS
     assert cli.BLAS_THREAD_VARS == executors.THREAD_VARS
+    from icsi_pipette.models import params
+
+    assert cli.FIDELITIES == params.FIDELITIES and cli.KINEMATICS == params.KINEMATICS
     import icsi_pipette
 
     assert icsi_pipette.__all__ == api.__all__

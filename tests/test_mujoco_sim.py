@@ -154,14 +154,14 @@ def test_instability_is_a_simulation_error_not_garbage(tmp_path, monkeypatch):
 
 
 # ------------------------------------------------------------------------------ paper traces
-# Default fidelity (N = 16, calibrated, true amplitude): docs/MUJOCO.md section 6 measured e_max
-# 0.26 / 0.80 / 0.05 / 0.20 / 0.16 / 0.40 % (section 6.0); bounds 1.5-2.5x that (the limit is 2 %).
+# Default fidelity (N = 16, calibrated, linear kinematics): measured e_max 0.024 / 0.17 / 0.045 / 0.20 /
+# 0.16 / 0.40 % (bench/RESULTS.md section 9); bounds 2-2.5x that (the contract is 2 %).
 PAPER = [
-    ("fig4_empty", 0.005),
-    ("fig4_mercury", 0.013),
-    ("fig5_empty", 0.002),
+    ("fig4_empty", 0.0006),
+    ("fig4_mercury", 0.004),
+    ("fig5_empty", 0.001),
     ("fig5_mercury", 0.005),
-    ("fig6_empty", 0.003),
+    ("fig6_empty", 0.004),
     ("fig6_mercury", 0.010),
 ]
 
@@ -171,7 +171,7 @@ def test_paper_case_tracks_the_analytic_trace(name, bound):
     ref = _analytic(name)
     tr = run.trace(casefile.load(name))
     res = metrics.compare(ref, tr)
-    assert res["e_max"] < bound, res
+    assert tr.meta["kinematics"] == "linear" and res["e_max"] < bound, res
     assert tr.meta["tracking_error"] < 1e-3
 
 

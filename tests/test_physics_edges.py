@@ -130,7 +130,7 @@ def test_beck_column_is_accepted_physical_and_scaled():
         assert m.omega == pytest.approx(n.omega, rel=1e-9)  # two independent discretisations of one beam
 
 
-@pytest.mark.parametrize("lam", [0.4, 6.0])
+@pytest.mark.parametrize("lam", [0.4, 1.0, 6.0])
 @pytest.mark.parametrize("tip", ["free", "spring", "pinned"])
 def test_mujoco_follower_load_at_99_percent(lam, tip):
     phi = 1e-6 if tip == "spring" else None  # a vanishing spring: Beck's column again
@@ -142,9 +142,10 @@ def test_mujoco_follower_load_at_99_percent(lam, tip):
     assert [m.omega for m in mj] == pytest.approx([m.omega for m in ex], rel=1e-4)
     station = 0.5 if tip == "pinned" else 1.0
     ref = analytic.trace(c, station=station)
-    got = run.trace(c, station=station, linear=True)
-    # the 2 % contract with linear kinematics (measured 0.25 % free/spring, 0.9 / 1.8 % pinned at lam 6 / 0.4);
-    # the true amplitude leaves small deflections there, which linear_validity reports (below)
+    got = run.trace(c, station=station)  # the default fidelity and kinematics
+    assert got.meta["kinematics"] == "linear"
+    # the 2 % contract (measured 0.25 % free/spring, 0.9 / 1.8 % pinned at lam 6 / 0.4); the true amplitude
+    # leaves small deflections there, which linear_validity reports, and the geometric chain shows (below)
     assert metrics.compare(ref, got)["e_max"] < 0.02
     assert metrics.linear_validity(c)["outside"]
 
@@ -166,11 +167,40 @@ def test_fig3_within_the_contract(name, fidelity, tol):
     c = casefile.load(name)
     c = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=fidelity))
     ref = analytic.trace(c)
-    # measured on fig3_mercury: 1.02 % (default, N 24, was 2.24 % at N 16) and 0.31 % (high, N 40, was 0.45 %),
-    # fig3_empty 0.44 % and 0.12 %, all with
-    # linear kinematics: the solver's error. The default's geometric run adds ~3 % of large-rotation
-    # physics (docs/MUJOCO.md 6.3), which compare reports apart (test below)
-    assert metrics.compare(ref, run.trace(c, linear=True))["e_max"] < tol
+    # measured on fig3_mercury: 1.02 % (default, N 24; 2.24 % at N 16) and 0.31 % (high, N 40; 0.45 % at 32),
+    # fig3_empty 0.44 % and 0.12 %. The geometric chain adds ~3 % of large-rotation physics on
+    # fig3_mercury (docs/MUJOCO.md 6.3), which compare reports apart (test below)
+    tr = run.trace(c)
+    assert tr.meta["kinematics"] == "linear" and metrics.compare(ref, tr)["e_max"] < tol
+
+
+def test_geometric_kinematics_is_the_physics_the_linear_pde_leaves_out():
+    c = casefile.load("fig3_mercury")
+    report = comparison.compare_case(c, methods=("mujoco",)).report["mujoco"]
+    # the linear estimate 2.5 slope^2 = 2.7 % is above GEOMETRIC_NOTE: compare runs the geometric chain too
+    assert report["kinematics"] == "linear" and report["e_max"] == report["e_max_linear_kinematics"] < 0.02
+    geo = comparison.compare_case(c.replace({"mujoco.kinematics": "geometric"}), methods=("mujoco",)).report["mujoco"]
+    assert geo["kinematics"] == "geometric" and geo["e_max"] == geo["e_max_geometric"] > 0.02
+    assert geo["geometric_effect"] == pytest.approx(report["geometric_effect"], rel=1e-9)  # the same two runs
+    # large rotations are second order in the amplitude, the solver's error is not: halving a0 quarters the
+    # geometric effect (measured 3.87 % -> 0.975 %, ratio 3.97: the a0^4 term is < 1 %) and leaves the linear
+    # chain's e_max (1.0234 %) to 6e-6 (LINEAR_SCALE leaves 1e-4 of the nonlinearity)
+    half = c.replace({"excitation.amplitude": 6e-6})
+    ref, lin = analytic.trace(half), run.trace(half)
+    effect = np.max(np.abs(run.trace(half, linear=False).w_star - lin.w_star)) / np.max(np.abs(ref.w_star))
+    assert report["geometric_effect"] / effect == pytest.approx(4.0, rel=0.03)
+    assert metrics.compare(ref, lin)["e_max"] == pytest.approx(report["e_max"], rel=1e-4)
+
+
+def test_compare_stands_where_the_geometric_chain_cannot_run():
+    # a0 = 2.3 L (a deliberate case): the linear chain solves it, the geometric base would leave the tip
+    c = casefile.load("fig5_empty").replace({"excitation.amplitude": 2.5e-3, "case.check_ranges": False,
+                                              "output.periods": 1.0, "output.samples": 501})
+    report = comparison.compare_case(c, methods=("mujoco",)).report
+    mj = report["mujoco"]
+    assert report["linear_validity"]["outside"] and mj["kinematics"] == "linear" and mj["e_max"] < 0.02
+    assert "no geometric run" in mj["geometric_note"] and "2.27 L" in mj["geometric_note"]
+    assert "geometric_effect" not in mj
 
 
 # ------------------------------------------------------------------------------ item 5: linear validity
@@ -197,9 +227,9 @@ def test_resonance_warns_and_compare_splits_the_geometric_part():
     report = comparison.compare_case(_resonant(), methods=("mujoco",)).report
     assert "small-deflection range" in report["linear_validity"]["message"]
     mj = report["mujoco"]
-    # measured: e_max 6.1 % = geometric 6.1 % + the solver's 0.009 %: the difference is physics
-    assert mj["geometric_effect"] > 0.03 and mj["e_max_linear_kinematics"] < 0.005
-    assert abs(mj["e_max"] - mj["geometric_effect"]) < 0.005  # the whole difference is the geometric part
+    # measured: the solver's e_max 0.009 %; the geometric chain's 6.1 %, all of it the geometric effect (physics)
+    assert mj["e_max"] == mj["e_max_linear_kinematics"] < 0.005 and mj["geometric_effect"] > 0.03
+    assert abs(mj["e_max_geometric"] - mj["geometric_effect"]) < 0.005  # the whole difference is the geometric part
 
 
 def test_bundled_cases_do_not_warn():

@@ -45,6 +45,6 @@ def test_compare_uses_the_fem_reference_for_nonlinear_drag():
     c = _case(base="fig5_mercury_nonlinear_drag", periods=2.0, samples=1001)
     r = comparison.compare_case(c).report
     assert r["reference"] == "numeric" and "numeric" in r and "analytic" not in r
-    # default fidelity (geometric kinematics) vs the FE reference (linear PDE): 0.28 % measured;
-    # the chain's large-rotation effect alone is up to 0.74 % of the peak (docs/MUJOCO.md)
+    # default fidelity (linear kinematics) vs the FE reference: 0.36 % measured (0.28 % with geometric
+    # kinematics, whose large-rotation effect alone is up to 0.74 % of the peak: docs/MUJOCO.md)
     assert r["mujoco"]["e_max"] < 1e-2
