@@ -263,15 +263,21 @@ def render(cases: list[str], out: str | os.PathLike, settings: Settings = Settin
     return facts
 
 
-def side_by_side(loaded, settings: Settings, facts: dict) -> np.ndarray:
+def side_by_side(loaded, settings: Settings, facts: dict, *, sources=None) -> np.ndarray:
     """Two cases on one common time axis (the first case's), one panel above the other (the tip
-    is long and horizontal: stacked panels keep it large), each half the height."""
+    is long and horizontal: stacked panels keep it large), each half the height. sources: per case,
+    None (the prescribed-base run of `film`) or a function (case, t_star (T,)) -> (history, pipette
+    spec), e.g. renders/source.py holder_joint_history with the case's pulse train."""
     half = dataclasses.replace(settings, height=(settings.height // 2) & ~1)
     panels = []
     t_common = frame_times(loaded[0], settings)
-    for c in loaded:
+    for c, src in zip(loaded, sources or [None] * len(loaded)):
         c_t = c.replace(periods=min(c.periods, loaded[0].periods))
-        frames, f = film(c_t, half, title=c.name, max_frames=len(t_common))
+        given = {}
+        if src is not None:
+            history, spec = src(c_t, frame_times(c_t, half, max_frames=len(t_common)))
+            given = {"history": history, "pipette": spec}
+        frames, f = film(c_t, half, title=c.name, max_frames=len(t_common), **given)
         panels.append(np.stack([overlay.label(fr, _describe(c)) for fr in frames]))
         facts[f"render_s_{c.name}"] = f["render_s"]
     n = min(len(p) for p in panels)

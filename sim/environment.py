@@ -270,8 +270,8 @@ def _prescribed(case: Case, segments: int | None, linear: bool):
     des = chain_design.design(case, segments=segments)
     loaded = physics.load(case, des)
     loaded.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # as sim/run.py: state, not sensors
-    clk = run._clock(case, loaded, linear)
-    controls = run._drive_controls(loaded, clk, [("drive", case.base, clk.amp)])
+    clk = run.clock(case, loaded, linear)
+    controls = run.drive_controls(loaded, clk, [("drive", case.base, clk.amp)])
     return _as_environment_physics(loaded), case, controls, {}
 
 

@@ -65,16 +65,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     stride = int(round(chain_design.output_interval(case) / dt))
     if abs(chain_design.output_interval(case) / dt - stride) > 1e-6:
         raise SimulationError(f"{case.name}: mujoco.timestep_star {dt:g} must divide the output interval for the holder run")
-    i_drive = ph.actuator_id("drive")
-
-    def controls(start: int, k: int) -> np.ndarray:
-        ctrl = np.zeros((k, ph.model.ptr.nu))
-        if pulse_train is None:
-            ctrl[:, i_drive] = holder.lateral_controls(case, des, steps=k, start=start)
-        else:
-            ctrl[:, i_drive] = des.coupling * des.peak_force * pulse_train(dt, k, start) / des.mass
-        return ctrl
-
+    controls = _pulse_controls(case, ph, des, pulse_train)
     kept = rollout.run(ph, controls, steps, label=f"{case.name} (holder)", stride=stride).states[: len(t_out)]
     w = ph.lateral(kept, stations)
     meta = {"segments": des_p.segments, "timestep_star": dt, "steps": steps, "calibration": des_p.calibration.source,
@@ -92,6 +83,34 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         meta["holder_mass_kg"] = units.kilograms(case, des.mass)
     return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
                      holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
+
+
+def _pulse_controls(case: Case, ph: physics.Physics, des: holder.HolderDesign,
+                    pulse_train: Callable[[float, int, int], np.ndarray] | None) -> Callable[[int, int], np.ndarray]:
+    """controls(start, k) -> (k, nu): the holder's lateral force of the case's pulse (or pulse_train)."""
+    i_drive, dt = ph.actuator_id("drive"), ph.timestep
+
+    def controls(start: int, k: int) -> np.ndarray:
+        ctrl = np.zeros((k, ph.model.ptr.nu))
+        if pulse_train is None:
+            ctrl[:, i_drive] = holder.lateral_controls(case, des, steps=k, start=start)
+        else:
+            ctrl[:, i_drive] = des.coupling * des.peak_force * pulse_train(dt, k, start) / des.mass
+        return ctrl
+    return controls
+
+
+def qpos_history(case: Case, *, segments: int | None = None,
+                 pulse_train: Callable[[float, int, int], np.ndarray] | None = None
+                 ) -> tuple[Design, np.ndarray, np.ndarray, dict[str, int]]:
+    """Every step of the holder run at the true a0/L (what an animation shows), the pulse as in
+    `simulate`: (the chain's design, t* (S+1,) from 0, qpos (S+1, nq), {joint name: qpos address});
+    the joints are models/pipette.py's (the holder only changes the base's dynamics)."""
+    planar_only(case, "holder")
+    case, ph, des, des_p, amp, scale = load(case, segments=segments, linear=False)
+    steps = int(math.ceil(case.time_grid()[-1] / ph.timestep - 1e-9))
+    rec = rollout.run(ph, _pulse_controls(case, ph, des, pulse_train), steps, label=f"render {case.name} (holder)")
+    return des_p, rec.steps * ph.timestep, ph.qpos_of(rec.states), ph.joint_qpos
 
 
 def load(case: Case, *, segments: int | None, linear: bool

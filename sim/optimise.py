@@ -226,12 +226,13 @@ class Evaluator:
         self.fd = journal.open_journal(self.path)
         self.pool = None
         if scheduler:
-            self.executor = executors.dask_cluster
+            self.executor, self.label = executors.dask_cluster, "dask"
         elif workers > 1:  # one pool for the whole run (a generation is a small batch)
             self.pool = executors.process_pool(workers)
             self.executor = functools.partial(executors.processes, pool=self.pool)
+            self.label = f"processes({workers})"
         else:
-            self.executor = executors.serial
+            self.executor, self.label = executors.serial, "serial"
 
     def close(self) -> None:
         if self.fd >= 0:
@@ -407,6 +408,14 @@ def references(ev: Evaluator) -> dict[str, dict]:
 
 
 # ------------------------------------------------------------------------------ MuJoCo check
+def holder_drive(d: Design) -> tuple[Case, Callable[[float, int, int], np.ndarray]]:
+    """The design on the live holder (uniform sections): (its case with the holder's [holder] and an
+    ideal axial impulse as [pulse], the impulse train shaped by the design's shaper: sim/holder.py)."""
+    a0 = d.case.physical.amplitude
+    hc = d.case.replace({"holder": d.holder_table, "pulse": {"width": 0.0, "amplitude": a0 * d.factor}})
+    return hc, shaping.pulse_train(hc.pulse, d.shaper)
+
+
 def mujoco_check(problem: Problem, values: dict, quick: bool = False, *, floors: dict | None = None) -> dict:
     """The design re-simulated in MuJoCo: with the holder live (sim/holder.py, ideal axial impulse
     shaped by the design's shaper, the holder's mass and coupling) for a uniform section; a profiled
@@ -421,9 +430,8 @@ def mujoco_check(problem: Problem, values: dict, quick: bool = False, *, floors:
     fast = metrics(d.case, t, w, b, problem.residual_periods)
     t0 = time.perf_counter()
     if d.case.profile is None:
-        a0 = d.case.physical.amplitude
-        hc = d.case.replace({"holder": d.holder_table, "pulse": {"width": 0.0, "amplitude": a0 * d.factor}})
-        tr = holder.trace(hc, pulse_train=shaping.pulse_train(hc.pulse, d.shaper))
+        hc, train = holder_drive(d)
+        tr = holder.trace(hc, pulse_train=train)
         mj_t, mj_w, mj_b, method = tr.t_star, tr.w_star, tr.base_star, "holder"
     else:
         mj_t, mj_w, mj_b, method = response(d, "mujoco")

@@ -46,7 +46,7 @@ class Run:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Clock:
+class Clock:
     """A run's time base: dt, the model amplitude (units of the base), the output grid t_out (S,),
     the step count and the output stride in steps (0: the output interval is no multiple of dt)."""
 
@@ -68,7 +68,9 @@ class _Clock:
                 "wall_s": time.perf_counter() - t0}
 
 
-def _clock(case: Case, ph: physics.Physics, linear: bool) -> _Clock:
+def clock(case: Case, ph: physics.Physics, linear: bool) -> Clock:
+    """The time base of a run of `ph` on the case's output grid, in the kinematics asked (SimulationError
+    for a base amplitude beyond the tip's length)."""
     dt = ph.timestep
     t_out = case.time_grid()
     ratio = chain_design.output_interval(case) / dt
@@ -78,7 +80,7 @@ def _clock(case: Case, ph: physics.Physics, linear: bool) -> _Clock:
         raise SimulationError(f"{case.name}: base amplitude a0 = {amp:.3g} L: the base moves further than the tip "
                               "is long, beyond the chain's geometric kinematics; check the case file's units (SI) "
                               "or use [mujoco] kinematics = \"linear\"")
-    return _Clock(dt=dt, amp=amp, t_out=t_out,
+    return Clock(dt=dt, amp=amp, t_out=t_out,
                   steps=int(math.ceil(t_out[-1] / dt - 1e-9)), stride=stride)
 
 
@@ -97,7 +99,7 @@ def check_stations(stations: Sequence[float]) -> np.ndarray:
 class _Tracker:
     """The largest |q_base - b_n| / a0 over a run, for each driven slide."""
 
-    def __init__(self, ph: physics.Physics, drives: list[tuple[str, object, float]], clk: _Clock):
+    def __init__(self, ph: physics.Physics, drives: list[tuple[str, object, float]], clk: Clock):
         self.ph, self.drives, self.clk = ph, drives, clk
         self.error = [0.0] * len(drives)
 
@@ -107,7 +109,7 @@ class _Tracker:
             self.error[j] = max(self.error[j], float(np.max(np.abs(self.ph.base(states, joint) - ref))) / self.clk.amp)
 
 
-def _drive_controls(ph: physics.Physics, clk: _Clock, channels: list[tuple[str, object, float]],
+def drive_controls(ph: physics.Physics, clk: Clock, channels: list[tuple[str, object, float]],
                     fixed: dict[str, float] | None = None):
     """controls(start, k) for sim/rollout.py: each (actuator, base motion, amplitude) channel follows
     its base history through sim/drive.py; `fixed` actuators hold constant controls."""
@@ -150,9 +152,9 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, ph
         cal_name = des.calibration.source
         ph = physics.load(case, des)
         ph.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # we read the state, not sensors
-    clk = _clock(case, ph, linear)
+    clk = clock(case, ph, linear)
     channels = [("drive", case.base, clk.amp)]
-    controls = _drive_controls(ph, clk, channels)
+    controls = drive_controls(ph, clk, channels)
     track = _Tracker(ph, [("base_slide", case.base, clk.amp)], clk)
     force = ChainDrag(case, ph, linear=linear) if case.drag is not None else None
     rec = rollout.run(ph, controls, clk.steps, label=case.name, stride=clk.stride or 1, force=force, watch=track,
@@ -204,8 +206,8 @@ def qpos_history(case: Case, *, segments: int | None = None) -> tuple[Design, np
     planar_only(case, "qpos history (3D: sim/run.py simulate)")
     des = chain_design.design(case, segments=segments)
     ph = physics.load(case, des)
-    clk = _clock(case, ph, linear=False)
-    controls = _drive_controls(ph, clk, [("drive", case.base, clk.amp)])
+    clk = clock(case, ph, linear=False)
+    controls = drive_controls(ph, clk, [("drive", case.base, clk.amp)])
     rec = rollout.run(ph, controls, clk.steps, label=f"render {case.name}")
     return des, rec.steps * clk.dt, ph.qpos_of(rec.states), ph.joint_qpos
 
@@ -223,7 +225,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
         des = chain_design.design_3d(case, segments=segments)
         cal_name = " | ".join(f"plane {j}: {d.calibration.source}" for j, d in enumerate(des, start=1))
         ph = physics.load(case, des)
-    clk = _clock(case, ph, linear)
+    clk = clock(case, ph, linear)
     if not clk.stride:
         raise SimulationError(f"{case.name}: a 3D run needs a timestep dividing the output interval "
                               f"{chain_design.output_interval(case):g} (mujoco.timestep_star = {clk.dt:g})")
@@ -232,7 +234,7 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
     channels = [("drive", case.base, clk.amp), ("drive_z", base_z, clk.amp * tl.out_of_plane)]
     if tl.lateral_load:
         ph.data.ptr.qpos[:] = ph.static_start({"membrane_load": clk.amp}, step=1e-4 * clk.amp)
-    controls = _drive_controls(ph, clk, channels, {"membrane_load": clk.amp} if tl.lateral_load else None)
+    controls = drive_controls(ph, clk, channels, {"membrane_load": clk.amp} if tl.lateral_load else None)
     track = _Tracker(ph, [("base_slide", case.base, clk.amp), ("base_slide_z", base_z, clk.amp * tl.out_of_plane)],
                      clk)
     rec = rollout.run(ph, controls, clk.steps, label=case.name, stride=clk.stride, watch=track, progress=progress)

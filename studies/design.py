@@ -72,7 +72,8 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
             for v in prob.variables],
         "constraints": optimise.constraint_table(prob),
         "references": {f: _metrics(r) for f, r in refs.items()},
-        "evaluated": len(rows), "computed": ev.computed, "reused": ev.reused, "journal": str(ev.path),
+        "evaluated": len(rows), "computed": ev.computed, "reused": ev.reused, "executor": ev.label,
+        "journal": str(ev.path),
         "csv": str(out / f"{prob.name}.csv"), "optimise_wall_s": round(t_opt, 2), "scenarios": {}}
     design_plots.history(out / "history.png", {r.scenario.name: r.history for r in results},
                          penalty=optimise.PENALTY)
@@ -262,25 +263,37 @@ def _reference_trace(prob, fill: str, quick: bool) -> dict:
 
 def _video(prob, result, keys: list[str], out: pathlib.Path, quick: bool) -> dict:
     """Mercury (the base pipette) above the scenario's optimum, 320x180, a few periods; a note instead
-    when there is no GL back-end. The video plays the paper's (unshaped) drive on both: the prescribed
-    base of `pipette render`."""
+    when there is no GL back-end. Each panel is its MuJoCo check's run (sim/optimise.py mujoco_check):
+    the live holder driven by the design's pulse train (mercury's unshaped), at the true amplitude; a
+    profiled section, which the holder refuses, on the paper's prescribed base."""
     try:
-        from icsi_pipette.renders import backend, video
+        import functools
+
+        from icsi_pipette.renders import backend, source, video
 
         settings = video.Settings(width=320, height=180, fps=20.0)
         settings.check(out / "x.mp4")
         if not backend.select(settings.backend):
             return {"skipped": "MuJoCo already runs on another GL back-end in this process"}
-        merc = optimise.build(prob, optimise.reference_values("mercury"), quick).case
-        best = optimise.build(prob, {k: result.best[k] for k in keys}, quick).case
         periods = 2.0 if quick else 4.0
-        cases = [merc.replace(periods=periods, name="mercury"),
-                 best.replace(periods=periods, name=f"{prob.name}_{result.scenario.name}")]
+        cases, sources, drives = [], [], []
+        for name, values in (("mercury", optimise.reference_values("mercury")),
+                             (f"{prob.name}_{result.scenario.name}", {k: result.best[k] for k in keys})):
+            d = optimise.build(prob, values, quick)
+            if d.case.profile is None:
+                hc, train = optimise.holder_drive(d)
+                cases.append(hc.replace(periods=periods, name=name))
+                sources.append(functools.partial(source.holder_joint_history, pulse_train=train))
+                drives.append(f"{name}: the live holder, {d.shaper.kind} shaper")
+            else:
+                cases.append(d.case.replace(periods=periods, name=name))
+                sources.append(None)
+                drives.append(f"{name}: the paper's prescribed base (a profiled section)")
         facts: dict = {}
-        frames = video.side_by_side(cases, settings, facts)
+        frames = video.side_by_side(cases, settings, facts, sources=sources)
         path = out / f"mercury_vs_{result.scenario.name}.mp4"
         video.write_video(path, frames, fps=settings.fps)
         return {"path": str(path), "frames": int(len(frames)), "size": [int(frames.shape[2]), int(frames.shape[1])],
-                "note": "both panels on the paper's unshaped drive (prescribed base)"}
+                "note": "; ".join(drives)}
     except Exception as e:  # no GL back-end, no ffmpeg...: the design results stand without the video
         return {"skipped": f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"}

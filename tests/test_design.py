@@ -211,6 +211,15 @@ def test_cli_design_quick_on_the_small_problem(tmp_path, capsys):
     assert cli.main(["design", str(path), "--out", str(tmp_path / "p"), "--no-video", "--workers", "2"]) == 0
     par = json.loads(capsys.readouterr().out)
     assert par["computed"] == out["computed"] and par["scenarios"]["main"]["optimum"] == out["scenarios"]["main"]["optimum"]
+    # and on a local Dask cluster (--scheduler): the same designs, the same optimum
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert cli.main(["design", str(path), "--out", str(tmp_path / "d"), "--no-video",
+                         "--scheduler", cluster.scheduler_address]) == 0
+    dask = json.loads(capsys.readouterr().out)
+    assert (out["executor"], par["executor"], dask["executor"]) == ("serial", "processes(2)", "dask")
+    assert dask["computed"] == out["computed"] and dask["scenarios"]["main"]["optimum"] == out["scenarios"]["main"]["optimum"]
     assert cli.main(["design", str(tmp_path / "missing.toml")]) == 2
     assert "no such design problem" in capsys.readouterr().err
 
@@ -366,3 +375,18 @@ def test_two_impulse_train_optimised_for_residual_recovers_zv(tmp_path):
     row = optimise.evaluate({"index": 0, "key": "k", "problem": prob, "values": {
         "drive.train.t1": 1.3e-4, "drive.train.a1": 1.0}})
     assert row["status"].startswith("infeasible: max_stroke_duration")
+
+
+def test_design_video_plays_the_designs_own_drive(tmp_path):
+    """The side-by-side video is of the MuJoCo check's runs: each panel the live holder, driven by
+    its design's pulse train (here ZVD on the optimum, mercury unshaped)."""
+    from icsi_pipette.studies import design
+
+    path = write(tmp_path, problem=PROBLEM.replace("[optimizer]", '[drive]\nshaper = "zvd"\n[optimizer]')
+                 .replace("maxiter = 12", "maxiter = 1").replace("popsize = 8", "popsize = 2"))
+    s = design.run_problem(path, out_dir=tmp_path / "o", progress=False, quick=True)
+    v = s["video"]
+    assert "path" in v, v  # the CI machines render off-screen (tests/test_render.py)
+    assert v["note"] == "mercury: the live holder, none shaper; tiny_main: the live holder, zvd shaper"
+    frames = __import__("mediapy").read_video(v["path"])
+    assert frames.shape[1:3] == (180, 320) and len(frames) == v["frames"] > 10

@@ -106,6 +106,26 @@ def test_zv_on_the_holder_in_mujoco_cancels_the_shoulder_ringing():
     assert np.max(np.abs(tr.base_star[late])) < 2e-3 * np.max(np.abs(ref.base_star[late]))
 
 
+def test_the_animation_plays_the_shaped_holder_run():
+    """renders/source.py holder_joint_history (what the design video shows) is the holder run of
+    sim/holder.py with the same pulse train, at the true amplitude: the shoulder's motion agrees
+    with holder.trace sample for sample, and ZV stops its ringing in the animation too."""
+    from icsi_pipette.models import casefile
+    from icsi_pipette.renders import source
+    from icsi_pipette.sim import holder
+
+    case = holder.with_holder(casefile.load("fig5_mercury"), mass_ratio=1e8).replace(periods=2.0, samples=1001)
+    train = shaping.pulse_train(case.pulse, shaping.for_holder("zv", case.holder))
+    tr = holder.trace(case, pulse_train=train, linear=False)
+    hist, spec = source.holder_joint_history(case, tr.t_star, pulse_train=train)
+    assert {j.name for j in spec.joints} == set(hist)  # the scene can pose every joint of the spec
+    # the same steps of the same model: equal to round-off (the output samples fall on steps)
+    assert hist["base_slide"] / tr.meta["model_amplitude"] == pytest.approx(tr.base_star, abs=1e-12)
+    late = tr.t_star > 0.6
+    unshaped, _ = source.holder_joint_history(case, tr.t_star)
+    assert np.max(np.abs(hist["base_slide"][late])) < 2e-3 * np.max(np.abs(unshaped["base_slide"][late]))
+
+
 def test_custom_train_normalises_sorts_and_reproduces_zv():
     """The general train of `pipette design` (drive.shaper = custom): weights normalised to sum 1 (the
     axial impulse kept), impulses sorted by time; ZV's own times and weights give ZV's zero residual."""
