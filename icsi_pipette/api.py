@@ -74,27 +74,39 @@ def trace(case: Case, method: str = "analytic", *, station: float = 1.0, segment
     Returns a Trace: t_star, w_star, base_star (S,) and, for a physical case, t_s [s], w_m [m],
     base_m [m]; meta (modes, N, dt, ...); to_csv(path), to_npz(path), plot(ax=None).
     """
-    import dataclasses
-
     from icsi_pipette.sim import solvers
+
+    case = _mujoco_settings(case, fidelity=fidelity, kinematics=kinematics)
+    return solvers.trace(case, method, station=station, segments=segments, progress=progress, judge=judge)
+
+
+def _mujoco_settings(case: Case, *, fidelity: str | None, kinematics: str | None) -> Case:
+    """The case with its [mujoco] fidelity and kinematics overridden where given (CaseError naming the
+    accepted values)."""
+    import dataclasses
 
     for key, value, accepted in (("fidelity", fidelity, FIDELITIES), ("kinematics", kinematics, KINEMATICS)):
         if value is not None:
             if value not in accepted:
                 raise CaseError(f"{key} {value!r}: accepted: {', '.join(accepted)}")
             case = case.replace(mujoco=dataclasses.replace(case.mujoco, **{key: value}))
-    return solvers.trace(case, method, station=station, segments=segments, progress=progress, judge=judge)
+    return case
 
 
-def compare(case: Case, *, station: float = 1.0, segments: int | None = None) -> Comparison:
+def compare(case: Case, *, station: float = 1.0, segments: int | None = None, fidelity: str | None = None,
+            kinematics: str | None = None) -> Comparison:
     """The analytic (reference; finite elements where the modal solution does not apply),
     finite-element and MuJoCo traces of one case and their distances.
 
+    station, segments, fidelity, kinematics: as `trace`. Where the linear theory's estimate of the
+    chain's large-rotation effect exceeds 1 % (or the case leaves the small-deflection range), the
+    MuJoCo entry also has e_max_linear_kinematics, e_max_geometric and geometric_effect.
     Returns a Comparison: report (JSON-ready: e_max, rms, peak and lag differences, wall times),
     reference (Trace), traces {method: Trace}, e_max(method), plot(ax=None).
     """
     from icsi_pipette.sim import comparison
 
+    case = _mujoco_settings(case, fidelity=fidelity, kinematics=kinematics)
     return comparison.compare_case(case, station=station, segments=segments)
 
 

@@ -175,7 +175,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     _check_out("compare", args.out)
     c = _case(args.case)
-    comp = api.compare(c, station=args.station, segments=args.segments)
+    comp = api.compare(c, station=args.station, segments=args.segments, fidelity=args.fidelity,
+                       kinematics=args.kinematics)
     _say(comp.report["linear_validity"])
     report = dict(comp.report)
     if args.out is not None:
@@ -252,6 +253,17 @@ def cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def _mujoco_options(s: argparse.ArgumentParser) -> None:
+    """--fidelity, --kinematics: the case's [mujoco] settings, overridden for this command."""
+    s.add_argument("--fidelity", choices=FIDELITIES,
+                   help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments) or high "
+                        "(32), each raised where the case needs it; default: the case's")
+    s.add_argument("--kinematics", choices=KINEMATICS,
+                   help="MuJoCo kinematics, overriding the case's [mujoco] kinematics: linear (the linear PDE, as "
+                        "every other method) or geometric (the true a0/L: the chain's large rotations); "
+                        "default: the case's")
+
+
 def _executor_options(s: argparse.ArgumentParser) -> None:
     """--workers N | --scheduler ADDR: where sweep and design points run (sim/executors.py)."""
     par = s.add_mutually_exclusive_group()
@@ -292,13 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--station", type=_station, default=1.0,
                    help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
     s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
-    s.add_argument("--fidelity", choices=FIDELITIES,
-                   help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments) or high "
-                        "(32), each raised where the case needs it; default: the case's")
-    s.add_argument("--kinematics", choices=KINEMATICS,
-                   help="MuJoCo kinematics, overriding the case's [mujoco] kinematics: linear (the linear PDE, as "
-                        "every other method) or geometric (the true a0/L: the chain's large rotations); "
-                        "default: the case's")
+    _mujoco_options(s)
     s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns: t_star, w_star, base_star and, for a "
                         "physical case, t_s [s], w_m and base_m [m])")
     s.set_defaults(func=cmd_trace)
@@ -323,6 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--station", type=_station, default=1.0,
                    help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
     s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
+    _mujoco_options(s)
     s.add_argument("--out", help="overlay FILE.png to write (default: none, metrics only)")
     s.set_defaults(func=cmd_compare)
     s = sub.add_parser("render", help="off-screen animation (MP4 or GIF) of the simulated pipette")

@@ -113,6 +113,12 @@ def test_trace_segments_and_fidelity(tmp_path, capsys):
     assert meta["kinematics"] == "linear" and meta["segments"] == 32
     assert cli.main(["trace", "fig4_mercury", "--method", "mujoco", "--kinematics", "geometric", "--out", str(out)]) == 0
     assert json.loads(capsys.readouterr().out)["kinematics"] == "geometric"
+    assert cli.main(["compare", "fig4_mercury", "--fidelity", "high", "--kinematics", "geometric"]) == 0
+    mj = json.loads(capsys.readouterr().out)["mujoco"]
+    assert (mj["segments"], mj["kinematics"]) == (32, "geometric")
+    with pytest.raises(SystemExit) as e:
+        cli.main(["compare", "fig4_mercury", "--kinematics", "exact"])
+    assert e.value.code == 2 and "invalid choice: 'exact'" in capsys.readouterr().err
 
 
 def test_modes_gives_hz_for_a_physical_case(capsys):
