@@ -77,9 +77,10 @@ def clock(case: Case, ph: physics.Physics, linear: bool) -> Clock:
     stride = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-6 else 0
     amp = units.units(case, linear=linear).amplitude
     if amp > 1.0:  # MuJoCo would go unstable on the first steps and print its own warnings
-        raise SimulationError(f"{case.name}: base amplitude a0 = {amp:.3g} L: the base moves further than the tip "
-                              "is long, beyond the chain's geometric kinematics; check the case file's units (SI) "
-                              "or use [mujoco] kinematics = \"linear\"")
+        hint = "" if linear else ("; [mujoco] kinematics = \"linear\" runs it as the linear PDE (an animation "
+                                  "draws the true amplitude and needs a0 < L)")
+        raise SimulationError(f"{case.name}: base amplitude {amp:.3g} L in the model: the base moves further than "
+                              f"the tip is long (accepted: < 1 L); check the case file's units (SI){hint}")
     return Clock(dt=dt, amp=amp, t_out=t_out,
                   steps=int(math.ceil(t_out[-1] / dt - 1e-9)), stride=stride)
 

@@ -263,9 +263,9 @@ def _reference_trace(prob, fill: str, quick: bool) -> dict:
 
 def _video(prob, result, keys: list[str], out: pathlib.Path, quick: bool) -> dict:
     """Mercury (the base pipette) above the scenario's optimum, 320x180, a few periods; a note instead
-    when there is no GL back-end. Each panel is its MuJoCo check's run (sim/optimise.py mujoco_check):
-    the live holder driven by the design's pulse train (mercury's unshaped), at the true amplitude; a
-    profiled section, which the holder refuses, on the paper's prescribed base."""
+    when there is no GL back-end. Each panel replays the drive of its MuJoCo check (sim/optimise.py
+    mujoco_check) at the true amplitude: the live holder driven by the design's pulse train (mercury's
+    unshaped); a profiled section, which the holder refuses, on the paper's prescribed base."""
     try:
         import functools
 

@@ -284,7 +284,7 @@ def test_free_segments_where_the_output_interval_sets_dt():
 
 def test_drag_step_rule_at_heavy_damping():
     # fig7b, fluorinert, c = 1 kg/(m s) (kappa = 1076): the explicit drag's error grows ~ (kappa dt)^2..3;
-    # the stability-only dt (1.82e-4, kappa dt 0.20) measured 4.1 %, the rule's kappa dt <= 0.07 0.70 %
+    # the stability-only dt (1.82e-4, kappa dt 0.20) measured 4.1 %, the rule's kappa dt <= 0.07 0.60 %
     import dataclasses as dc
 
     c = _fig7_point("fig7b", 39)
@@ -299,7 +299,7 @@ def test_heavy_drag_participation_weights():
     # kappa x 40 (223): modes 1-3 overdamped, the tip quasi-statically driven; with the static gain held
     # the tip error is sum dP_n (G_n - 1) b, and |G_n - 1| at the drive is ~1 for modes 1-3 while the
     # ringing weight omega_1 / omega_n alone gave modes 2, 3 only 0.41, 0.16 (measured 2.7 % at N = 16).
-    # With the forced-response weight: measured 1.25 % (MuJoCo 1.28 %); tolerance the 2 % goal.
+    # With the forced-response weight: measured 1.25 % (MuJoCo 0.40 %); tolerance the 2 % goal.
     from icsi_pipette.compare import analytic
 
     g6 = _groups("fig6_mercury")

@@ -378,8 +378,8 @@ def test_two_impulse_train_optimised_for_residual_recovers_zv(tmp_path):
 
 
 def test_design_video_plays_the_designs_own_drive(tmp_path):
-    """The side-by-side video is of the MuJoCo check's runs: each panel the live holder, driven by
-    its design's pulse train (here ZVD on the optimum, mercury unshaped)."""
+    """The side-by-side video replays the drive of each design's MuJoCo check: the live holder,
+    driven by its design's pulse train (here ZVD on the optimum, mercury unshaped)."""
     from icsi_pipette.studies import design
 
     path = write(tmp_path, problem=PROBLEM.replace("[optimizer]", '[drive]\nshaper = "zvd"\n[optimizer]')

@@ -128,7 +128,8 @@ def test_holder_action_moves_the_holder_as_a_forced_oscillator():
     a (1 - e^{-eps t} (cos w t + eps / w sin w t)) (w = 2 pi f_h, eps = eps_h).
     Tolerance: the semi-implicit Euler step applies a force one half step early in the position
     (|error| <= max|y'| dt / 2 ~ 1e-3 x peak; measured 4.8e-4 at a = 0.5), plus 10 / M_h for the
-    pipette's reaction; antisymmetry in a up to the chain's geometric nonlinearity (measured 8e-8)."""
+    pipette's reaction; antisymmetry in a up to round-off with the default linear kinematics (measured
+    6.5e-13; 6.5e-9 geometric)."""
     c = _short("fig5_empty")
     env = environment.environment(c, control="holder")
     a = 0.5

@@ -144,8 +144,8 @@ def test_mujoco_follower_load_at_99_percent(lam, tip):
     ref = analytic.trace(c, station=station)
     got = run.trace(c, station=station)  # the default fidelity and kinematics
     assert got.meta["kinematics"] == "linear"
-    # the 2 % contract (measured 0.25 % free/spring, 0.9 / 1.8 % pinned at lam 6 / 0.4); the true amplitude
-    # leaves small deflections there, which linear_validity reports, and the geometric chain shows (below)
+    # the 2 % contract (measured 0.25 / 0.04 / 0.26 % free and spring, 1.8 / 1.3 / 0.9 % pinned at lam 0.4 / 1 / 6);
+    # the true amplitude leaves small deflections there, which linear_validity reports (below)
     assert metrics.compare(ref, got)["e_max"] < 0.02
     assert metrics.linear_validity(c)["outside"]
 
@@ -168,7 +168,7 @@ def test_fig3_within_the_contract(name, fidelity, tol):
     c = c.replace(mujoco=dataclasses.replace(c.mujoco, fidelity=fidelity))
     ref = analytic.trace(c)
     # measured on fig3_mercury: 1.02 % (default, N 24; 2.24 % at N 16) and 0.31 % (high, N 40; 0.45 % at 32),
-    # fig3_empty 0.44 % and 0.12 %. The geometric chain adds ~3 % of large-rotation physics on
+    # fig3_empty 0.44 % and 0.12 %. The geometric chain adds ~4 % of large-rotation physics on
     # fig3_mercury (docs/MUJOCO.md 6.3), which compare reports apart (test below)
     tr = run.trace(c)
     assert tr.meta["kinematics"] == "linear" and metrics.compare(ref, tr)["e_max"] < tol

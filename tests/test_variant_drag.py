@@ -195,8 +195,7 @@ def test_chain_drag_virtual_power():
 
 
 def test_mujoco_vs_fe_reference():
-    # default fidelity (N = 16, geometric kinematics), 1 period: measured e_max 1.2e-3 (6 periods:
-    # 1.2e-3 default, 3.7e-4 high fidelity; docs/variants/drag.md)
+    # default fidelity (N = 16, linear kinematics), 1 period: measured e_max 1.23e-3 (geometric 1.24e-3)
     c = _short("fig5_empty_nonlinear_drag", 1.0, 201)
     ref = nonlinear.trace(c)
     mj = run.trace(c)
