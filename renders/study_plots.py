@@ -1,4 +1,5 @@
-"""Matplotlib drawings of the holder and variant studies (studies/holder.py, drag.py, profile.py, tilt.py).
+"""Matplotlib drawings of the holder, variant and amplitude studies (studies/holder.py, drag.py, profile.py,
+tilt.py, amplitude.py).
 
 Each function takes the plain data its study computed (dicts, arrays, Traces) and, as keywords, the
 study settings its labels and reference curves need; it writes PNGs and returns their paths.
@@ -252,3 +253,27 @@ def tilt_figure(data: dict[str, Any], path: str | pathlib.Path, *, azimuth: floa
     a.grid(alpha=0.3)
     # a palette PNG: the committed figure stays < 150 kB
     return canvas.save(fig, path, dpi=100, tight=True, palette=64)
+
+
+# ------------------------------------------------------------------------------- amplitude study
+def amplitude_figure(path: str | pathlib.Path, summary: dict[str, Any]) -> str:
+    """The geometric effect (solid) and linear_validity's estimate (dashed) against a0, log-log, per
+    case, with the study's levels and the paper's a0 (studies/amplitude.py's summary)."""
+    plt = canvas.pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    a = []
+    for name, c in summary["cases"].items():
+        a = [r["a0_m"] * 1e6 for r in c["rows"]]
+        line, = ax.loglog(a, [r["geometric_effect"] for r in c["rows"]], "o-", label=f"{name} (p = {c['exponent']:.2f})")
+        ax.loglog(a, [r["estimate"] for r in c["rows"]], "--", color=line.get_color(), alpha=0.6)
+    for lv in summary["levels"]:
+        ax.axhline(lv, color="0.5", lw=0.8, ls=":")
+        ax.text(a[-1], lv, f" {lv:.0%}", va="center", ha="left", fontsize=8, color="0.3")
+    ax.axvline(summary["paper_amplitude_m"] * 1e6, color="k", lw=0.8, ls=":")
+    ax.set_xticks(a, [f"{x:g}" for x in a])
+    ax.minorticks_off()
+    ax.set_xlabel("base amplitude a0 [um] (dotted: the paper's)")
+    ax.set_ylabel("max |w_geometric - w_linear| / max |w_ref|")
+    ax.set_title("The chain's large-rotation effect (dashed: linear_validity's estimate)", fontsize=10)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.06, 0.5))
+    return canvas.save(fig, path, dpi=110, tight=True, palette=64)

@@ -50,6 +50,12 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     return Comparison(report=report, reference=ref, traces=traces)
 
 
+def geometric_effect(ref, lin, geo) -> float:
+    """max |w_geometric - w_linear| / max |w_ref|: the chain's large-rotation effect relative to the
+    reference's peak (three Traces on one grid)."""
+    return float(np.max(np.abs(geo.w_star - lin.w_star)) / np.max(np.abs(ref.w_star)))
+
+
 def _kinematics_split(case: Case, station: float, segments: int | None, ref, tr) -> dict[str, Any]:
     """The MuJoCo difference split into what it is, from the same chain run with the other kinematics:
     the linear chain against the reference (the solver's own error: e_max_linear_kinematics), the
@@ -62,12 +68,11 @@ def _kinematics_split(case: Case, station: float, segments: int | None, ref, tr)
     except SimulationError as e:  # e.g. a base amplitude beyond the geometric chain's reach: the run stands
         return {"geometric_note": f"no {'geometric' if linear else 'linear'} run to split e_max: {e}"}
     lin, geo = (tr, other) if linear else (other, tr)
-    scale = float(np.max(np.abs(ref.w_star)))
     note = ("e_max is the linear chain's (the solver's own error); geometric_effect is the chain at the true "
             "amplitude against it: large rotations, physics the linear PDE leaves out, not solver error") if linear else (
             "e_max includes geometric_effect: the chain's large rotations against the linear PDE (physics, not "
             "solver error); the solver's own error is e_max_linear_kinematics")
     return {"e_max_linear_kinematics": metrics.compare(ref, lin)["e_max"],
             "e_max_geometric": metrics.compare(ref, geo)["e_max"],
-            "geometric_effect": float(np.max(np.abs(geo.w_star - lin.w_star)) / scale),
+            "geometric_effect": geometric_effect(ref, lin, geo),
             "geometric_note": note}

@@ -22,6 +22,7 @@ STUDIES = {
     "tilt": "icsi_pipette.studies.tilt:run",
     "holder": "icsi_pipette.studies.holder:run",
     "shaping": "icsi_pipette.studies.shaping:run",
+    "amplitude": "icsi_pipette.studies.amplitude:run_study",
 }
 
 
