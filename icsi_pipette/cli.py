@@ -253,8 +253,12 @@ def cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mujoco_options(s: argparse.ArgumentParser) -> None:
-    """--fidelity, --kinematics: the case's [mujoco] settings, overridden for this command."""
+def _run_options(s: argparse.ArgumentParser) -> None:
+    """--station, --segments, --fidelity, --kinematics: where the trace is read and the case's [mujoco]
+    settings, overridden for this command (trace, compare)."""
+    s.add_argument("--station", type=_station, default=1.0,
+                   help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
+    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
     s.add_argument("--fidelity", choices=FIDELITIES,
                    help="MuJoCo fidelity, overriding the case's [mujoco] fidelity: default (16 segments) or high "
                         "(32), each raised where the case needs it; default: the case's")
@@ -301,10 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="analytic (modal solution), numeric (finite elements), mujoco (the chain on the prescribed "
                         "base) or holder (the chain on the dynamic holder; a case without [holder] gets the "
                         "documented defaults); default %(default)s")
-    s.add_argument("--station", type=_station, default=1.0,
-                   help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
-    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
-    _mujoco_options(s)
+    _run_options(s)
     s.add_argument("--out", required=True, help="output file: .csv, or .npz (same columns: t_star, w_star, base_star and, for a "
                         "physical case, t_s [s], w_m and base_m [m])")
     s.set_defaults(func=cmd_trace)
@@ -326,10 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("compare", help="analytic vs MuJoCo on one case: JSON metrics and an overlay plot")
     s.add_argument("case", help=CASE_HELP)
-    s.add_argument("--station", type=_station, default=1.0,
-                   help="where along the tip, x* = x / L in [0, 1] (default %(default)s, the tip)")
-    s.add_argument("--segments", type=_positive_int, help=SEGMENTS_HELP)
-    _mujoco_options(s)
+    _run_options(s)
     s.add_argument("--out", help="overlay FILE.png to write (default: none, metrics only)")
     s.set_defaults(func=cmd_compare)
     s = sub.add_parser("render", help="off-screen animation (MP4 or GIF) of the simulated pipette")

@@ -59,16 +59,15 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
     t_wall = time.perf_counter()
     linear, stations = run.kinematics_linear(case, linear), run.check_stations(stations)
     case, ph, des, des_p, amp, scale = load(case, segments=segments, linear=linear)
-    dt = ph.timestep
-    t_out = case.time_grid()
-    steps = int(math.ceil(t_out[-1] / dt - 1e-9))
-    stride = int(round(chain_design.output_interval(case) / dt))
-    if abs(chain_design.output_interval(case) / dt - stride) > 1e-6:
-        raise SimulationError(f"{case.name}: mujoco.timestep_star {dt:g} must divide the output interval for the holder run")
+    clk = run.clock(case, ph, linear)
+    if not clk.stride:
+        raise SimulationError(f"{case.name}: mujoco.timestep_star {clk.dt:g} must divide the output interval for the "
+                              "holder run")
     controls = _pulse_controls(case, ph, des, pulse_train)
-    kept = rollout.run(ph, controls, steps, label=f"{case.name} (holder)", stride=stride).states[: len(t_out)]
+    kept = rollout.run(ph, controls, clk.steps, label=f"{case.name} (holder)", stride=clk.stride).states[: len(clk.t_out)]
     w = ph.lateral(kept, stations)
-    meta = {"segments": des_p.segments, "timestep_star": dt, "steps": steps, "calibration": des_p.calibration.source,
+    meta = {"segments": des_p.segments, "timestep_star": clk.dt, "steps": clk.steps,
+            "calibration": des_p.calibration.source,
             "kinematics": "linear" if linear else "geometric", "model_amplitude": amp,
             "mass_ratio": des.mass, "holder_frequency_star": des.omega / (2 * math.pi), "holder_decay_star": des.decay,
             "coupling": des.coupling, "pulse_shape": case.pulse.shape, "pulse_width_star": case.pulse.width_star,
@@ -81,7 +80,7 @@ def simulate(case: Case, *, stations: Sequence[float] = (1.0,), segments: int | 
         meta["peak_axial_force_n"] = des.peak_force / scale * f_unit if case.pulse.width_star else None
         meta["axial_impulse_ns"] = des.impulse / des.coupling / scale * f_unit / p.frequency
         meta["holder_mass_kg"] = units.kilograms(case, des.mass)
-    return HolderRun(t_star=t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
+    return HolderRun(t_star=clk.t_out, stations=stations, w_star=w / amp, base_star=ph.base(kept) / amp,
                      holder_velocity=ph.base_velocities(kept) / amp, design=des, meta=meta)
 
 
@@ -108,7 +107,7 @@ def qpos_history(case: Case, *, segments: int | None = None,
     the joints are models/pipette.py's (the holder only changes the base's dynamics)."""
     planar_only(case, "holder")
     case, ph, des, des_p, amp, scale = load(case, segments=segments, linear=False)
-    steps = int(math.ceil(case.time_grid()[-1] / ph.timestep - 1e-9))
+    steps = run.clock(case, ph, linear=False).steps
     rec = rollout.run(ph, _pulse_controls(case, ph, des, pulse_train), steps, label=f"render {case.name} (holder)")
     return des_p, rec.steps * ph.timestep, ph.qpos_of(rec.states), ph.joint_qpos
 
