@@ -85,10 +85,11 @@ def with_changes(spec: str | pathlib.Path, changes: Mapping[str, Any], *, name: 
 
     changes: {"table.key": value} with dotted keys ("medium.damping": 0.01, "fill.material":
     "fluorinert", "membrane.indentation.projection": "sin"); a value None deletes the key, a dict
-    value a whole (new) table. name: the new case's name (default: the file's).
+    value a whole (new) table. name: the new case's name (default: the file's [case] name, else its stem).
     """
     path = resolve(spec)
-    return _reread(read_toml(path), str(path), name or path.stem, path.parent, changes)
+    changes = {**changes, "case.name": name} if name is not None else changes
+    return _reread(read_toml(path), str(path), path.stem, path.parent, changes)
 
 
 def _reread(data: dict[str, Any], where: str, name: str, base_dir: pathlib.Path | None,
@@ -416,7 +417,8 @@ def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, wher
     elif ratio is None:
         ratio = HOLDER_MASS_KG / rho_l if p is not None else HOLDER_MASS_RATIO
     if not 1e-3 <= ratio <= 1e12:
-        raise h._fail("mass", f"{mass_kg:g} kg is {ratio:.3g} tip masses (accepted: 1e-3 to 1e12 x rhoA L = {rho_l:.3g} kg)")
+        given = f"{mass_kg:g} kg" if mass_kg is not None else f"the default {ratio * rho_l:g} kg"
+        raise h._fail("mass", f"{given} is {ratio:.3g} tip masses (accepted: 1e-3 to 1e12 x rhoA L = {rho_l:.3g} kg)")
     m_si = ratio * rho_l if p is not None else None
 
     for a, b in (("frequency", "stiffness"), ("frequency_star", "stiffness"), ("frequency", "frequency_star"),

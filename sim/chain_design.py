@@ -103,12 +103,12 @@ def bandwidth_segments(case: Case) -> int:
     excitation's rate: omega_{m+1} >= r x excitation_rate, m = floor(f N) - 1 the matched modes
     (calibration.MATCH_FRACTION, one below the nominal count: what the dt -> 0 match reaches) and
     omega_n ~ sqrt(lam) ((n - 1/2) pi)^2 (pinned (n + 1/4) pi). The paper's sine (rate 2 pi) needs
-    nothing; a fast tanh step (fig3_mercury) gets more (docs/MUJOCO.md section 6.6)."""
+    nothing on the paper's tips; a fast tanh step (fig3_mercury) gets more (docs/MUJOCO.md section
+    6.6). CaseError where BANDWIDTH_SEGMENTS_MAX is not enough (a tip far more flexible than the
+    drive: a units mistake, or a case whose N the user must choose in [mujoco] segments)."""
     fid = case.mujoco.fidelity
     n = SEGMENTS[fid]
     rate = excitation_rate(case)
-    if rate <= 2.0 * math.pi * (1 + 1e-12):
-        return n
     g = case.groups
     shift = 0.25 if g.tip == "pinned" else -0.5
 
@@ -116,8 +116,14 @@ def bandwidth_segments(case: Case) -> int:
         m = max(1, int(calibration.MATCH_FRACTION[g.tip] * n_seg) - 1)
         return math.sqrt(g.lam) * ((m + 1 + shift) * math.pi) ** 2
 
-    while n < BANDWIDTH_SEGMENTS_MAX and first_unmatched(n) < BANDWIDTH_RATIO[fid] * rate:
+    need = BANDWIDTH_RATIO[fid] * rate
+    while n < BANDWIDTH_SEGMENTS_MAX and first_unmatched(n) < need:
         n += FREE_SEGMENTS_STEP
+    if first_unmatched(n) < need:  # the chain would miss the forced response: a silently wrong trace
+        raise CaseError(f"{case.source or case.name}: mujoco.segments: at N = {n}, the automatic design's most, the "
+                        f"chain's first unmatched mode is {first_unmatched(n):.3g} per t*, below "
+                        f"{BANDWIDTH_RATIO[fid]:g} x the excitation's rate {rate:.3g} (lambda = {g.lam:.3g}; accepted: "
+                        f">= {need:.3g}); give [mujoco] segments, or check the case file's units (SI)")
     return n
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from icsi_pipette.errors import CaseError
 from icsi_pipette.models import casefile
 from icsi_pipette.models.params import Case
-from icsi_pipette.models.tables import Table, assign, read_toml
+from icsi_pipette.models.tables import Table, assign, read_toml, unset
 
 MODES = ("product", "zip")
 
@@ -176,7 +176,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
     methods = _methods(s, where)
     station = s.number("station", 1.0, lo=0.0, hi=1.0)
     invalid = s.choice("invalid", INVALID, "error")
-    unset = _string_list(s, "unset", where)
+    unset_paths = _string_list(s, "unset", where)
     s.done()
 
     if "set" in data and not isinstance(data["set"], dict):
@@ -194,7 +194,7 @@ def from_dict(data: dict[str, Any], *, where: str = "<sweep>", name: str = "swee
     except CaseError as e:
         raise CaseError(f"{where}: sweep.base: {' '.join(str(e).split())}") from None
     base_data.pop("case", None)  # name and description do not change a result
-    for path in unset:
+    for path in unset_paths:
         unset(base_data, path, f"{where}: sweep.unset: {path}")
     _merge(base_data, data.get("set", {}))
     plot = _plot(data.get("plot", {}), axes, where)

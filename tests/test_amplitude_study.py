@@ -6,11 +6,14 @@ follow from the measured effect by that law."""
 
 import json
 import math
+import pathlib
 
 import pytest
 
 from icsi_pipette import studies
 from icsi_pipette.studies import amplitude
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 def test_crossing_is_exact_on_a_power_law():
@@ -42,12 +45,17 @@ def test_the_crossing_follows_the_quadratic_law(quick):
     assert at12["geometric_effect"] > 0.02  # the paper's fig3_mercury leaves the default's 2 % (the physics)
     law = 12e-6 * math.sqrt(0.02 / at12["geometric_effect"])
     assert c["a0_at_level"]["0.02"] == pytest.approx(law, rel=0.01)
+    # the quick run brackets 2 % between 3 and 12 um, the generated full grid between 6 and 12 um (6 periods):
+    # one quadratic law gives both (measured 8.62 / 8.61 um)
+    full = json.loads((ROOT / "docs" / "studies" / "amplitude" / "summary.json").read_text())
+    assert c["a0_at_level"]["0.02"] == pytest.approx(full["cases"]["fig3_mercury"]["a0_at_level"]["0.02"], rel=0.01)
     assert s["cases"]["fig4_mercury"]["a0_at_level"]["0.02"] is None  # not reached on the quick grid (<= 12 um)
 
 
 def test_the_study_writes_its_figure_table_and_summary(quick):
     out, s = quick
-    assert (out / "amplitude.png").stat().st_size > 0
+    png = (out / "amplitude.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     table = (out / "amplitude.md").read_text()
     assert all(f"| {name} |" in table for name in s["cases"]) and "> 12" in table
     assert json.loads((out / "summary.json").read_text())["cases"].keys() == s["cases"].keys()

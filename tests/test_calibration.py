@@ -122,15 +122,22 @@ def test_continuous_calibration_beats_plain():
 
 
 def test_drag_sizing_matches_inertia_box_model():
+    from icsi_pipette.models import pipette
+
     g = _groups("fig5_mercury")
     dt = 0.002
     c = calibration.calibrate(g, 10, dt)
     assert c.kappa_model == pytest.approx(-math.expm1(-g.kappa * dt) / dt)
     m, ilat, iax = c.mass, c.inertia, c.axial_inertia
+    # the viscosity the builder writes into the compiled model, not its formula
+    case = casefile.load("fig5_mercury").replace({"mujoco.segments": 10, "mujoco.timestep_star": dt})
+    des = chain_design.design(case)
+    assert des.calibration.kappa_model == c.kappa_model and des.timestep == dt
+    mu = pipette.build(case, des).compile().opt.viscosity
     # MuJoCo's inertia box: side_i = sqrt(6 (I_j + I_k - I_i) / m); Stokes d = mean side
     d = (np.sqrt(6 * (2 * ilat - iax) / m) + 2 * np.sqrt(6 * iax / m)) / 3
-    np.testing.assert_allclose(3 * np.pi * (2 * c.kappa_model / (3 * np.pi)) * d, c.kappa_model * m, rtol=1e-4)  # u to 5 digits
-    np.testing.assert_allclose(np.pi * (2 * c.kappa_model / (3 * np.pi)) * d**3, c.kappa_model * ilat, rtol=3e-4)
+    np.testing.assert_allclose(3 * np.pi * mu * d, c.kappa_model * m, rtol=1e-4)  # u to 5 digits
+    np.testing.assert_allclose(np.pi * mu * d**3, c.kappa_model * ilat, rtol=3e-4)
 
 
 def test_linear_replica_trace_meets_goal():

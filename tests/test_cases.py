@@ -132,6 +132,11 @@ def test_bad_physical_fields_name_the_field(over, field):
     assert field in msg and "\n" not in msg
 
 
+def test_with_changes_names_the_new_case():
+    c = casefile.with_changes("fig5_empty", {"medium.damping": 0.01}, name="fig5_empty_c001")
+    assert c.name == "fig5_empty_c001" and casefile.with_changes("fig5_empty", {}).name == "fig5_empty"
+
+
 def test_missing_required_field():
     data = physical()
     del data["pipette"]["youngs_modulus"]

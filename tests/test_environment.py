@@ -145,7 +145,7 @@ def test_holder_action_moves_the_holder_as_a_forced_oscillator():
     tol = slope.max() * dt / 2 + 10 / h.mass_ratio
     assert predicted.max() > 0.9  # the test's scale: about one a0 by half a period
     assert np.abs((b_plus - b0) - predicted).max() <= tol
-    assert np.abs((b_plus - b0) + (b_minus - b0)).max() <= 1e-5
+    assert np.abs((b_plus - b0) + (b_minus - b0)).max() <= 1e-10  # round-off in linear kinematics (measured 6.5e-13)
     # the action's unit and bounds: an action beyond 1 is clipped to the bound
     assert env.action_spec().name == environment.HOLDER_ACTION
     assert env.task.force_unit == pytest.approx(h.stiffness_star * env.task.amplitude, rel=1e-15)

@@ -120,6 +120,9 @@ BAD = [
     (SCALED, {"holder": {"colour": "red"}}, "holder.colour"),
     (PHYS, {"holder": {"mass": 1e-3, "mass_ratio": 10.0}}, "holder.mass"),
     (PHYS, {"holder": {"mass": 1e-20}}, "holder.mass"),
+    # the default 1e-5 kg below 1e-3 tip masses (a 1 m, 1 cm tube, deliberately): one line, not a TypeError
+    ({**PHYS, "case": {"check_ranges": False}, "pipette": {"length": 1.0, "outer_diameter": 1e-2,
+      "inner_diameter": 8e-3, "youngs_modulus": 63.4e9}}, {"holder": {}}, "holder.mass"),
     (PHYS, {"holder": {"frequency": 6000.0, "stiffness": 1.0}}, "holder.frequency"),
     (PHYS, {"holder": {"stiffness": 1e-9}}, "holder.stiffness"),  # overdamped
     (PHYS, {"holder": {"decay_rate": -1.0}}, "holder.decay_rate"),

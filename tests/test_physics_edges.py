@@ -96,22 +96,27 @@ def test_tip_spring_frequency_equation_independent():
 
 
 # ------------------------------------------------------------------------------ item 2: the refusal line
-@pytest.mark.parametrize("tip", ["free", "pinned"])
-def test_refusal_names_the_exact_load_and_a_consistent_bound(tip):
-    g = _scaled(tip=tip).groups
+@pytest.mark.parametrize("tip, phi, kind", [("free", None, "flutter"), ("pinned", None, "divergence"),
+                                           ("spring", 30.0, "flutter"), ("spring", 100.0, "divergence")])
+def test_refusal_names_the_exact_load_and_a_consistent_bound(tip, phi, kind):
+    # the spring tip switches from flutter to divergence between phi = 30 and 100 (P L^2/EI 35.8, 22.3)
+    g = _scaled(tip=tip, phi=phi).groups
     zc = eigen.critical_load(g)
     bound, text = eigen.accepted_load(g)
-    assert float(text) == bound and bound <= zc * (1 - 1e-5) and zc - bound < 1.1e-5 * zc  # margin, floor at 7 digits
-    kind = "flutter" if tip == "free" else "divergence"
+    assert eigen.is_divergence(g) == (kind == "divergence")
+    # the printed bound is (1 - 1e-5) zeta_c rounded DOWN at 7 significant digits
+    margin = zc * (1 - 1e-5)
+    digit = 10.0 ** (math.floor(math.log10(margin)) - 6)
+    assert 0 <= margin - bound < digit and abs(bound / digit - round(bound / digit)) < 1e-6
     for method in (eigen.modes, numeric.modes, run.modes):
         with pytest.raises(PipetteError) as e:
-            method(_scaled(tip=tip, zeta=bound), count=3)
+            method(_scaled(tip=tip, phi=phi, zeta=bound), count=3)
         msg = str(e.value)
         assert "\n" not in msg and f"zeta_c = {zc:.12g}" in msg and f"accepted: 0 <= zeta < {text}" in msg
         assert kind in msg and f"is within 1e-05 (relative) of the {kind}" in msg  # bound < zeta_c: not "beyond"
     with pytest.raises(PipetteError, match=f"zeta = {1.01 * zc!r} is at or beyond the {kind}"):
-        eigen.modes(_scaled(tip=tip, zeta=1.01 * zc), count=3)
-    below = _scaled(tip=tip, zeta=bound * (1 - 1e-15))  # accepted right up to the printed bound
+        eigen.modes(_scaled(tip=tip, phi=phi, zeta=1.01 * zc), count=3)
+    below = _scaled(tip=tip, phi=phi, zeta=bound * (1 - 1e-15))  # accepted right up to the printed bound
     assert eigen.modes(below, count=2)[0].omega > 0 and numeric.modes(below, count=2)[0].omega > 0
     # mujoco's own range ends 1e-4 below, and says so on one line with its own bound
     with pytest.raises(PipetteError, match=r"accepted with --method mujoco: 0 <= zeta < \d"):
@@ -119,6 +124,14 @@ def test_refusal_names_the_exact_load_and_a_consistent_bound(tip):
 
 
 # ------------------------------------------------------------------------------ items 1 and 3
+@pytest.mark.parametrize("phi", [1e-6, 1.0, 10.0, 30.0, 100.0, 1e3, 1e5])
+def test_no_tip_is_critical_below_becks_load(phi):
+    # linear_validity's far-below branch and eigen's safe range rest on it: a spring tip's critical load
+    # (flutter, then divergence from phi ~ 50) never falls below Beck's 20.05 (measured 20.05 .. 35.8)
+    g = _scaled(tip="spring", phi=phi).groups
+    assert eigen.critical_load(g) >= metrics.BECK_LOAD * g.lam
+
+
 def test_beck_column_is_accepted_physical_and_scaled():
     data = {"pipette": {"length": 1.1e-3, "outer_diameter": 10e-6, "inner_diameter": 8e-6, "youngs_modulus": 63.4e9},
             "fill": {"material": "mercury"}, "membrane": {"contact": "free", "axial_force": 1e-6},
@@ -178,9 +191,13 @@ def test_geometric_kinematics_is_the_physics_the_linear_pde_leaves_out():
     c = casefile.load("fig3_mercury")
     report = comparison.compare_case(c, methods=("mujoco",)).report["mujoco"]
     # the linear estimate 2.5 slope^2 = 2.7 % is above GEOMETRIC_NOTE: compare runs the geometric chain too
-    assert report["kinematics"] == "linear" and report["e_max"] == report["e_max_linear_kinematics"] < 0.02
+    assert report["kinematics"] == "linear" and report["e_max"] < 0.02
+    # the geometric chain is the further from the linear PDE: measured 3.87 % against the linear chain's 1.02 %
+    assert report["e_max_geometric"] > 0.02 and report["e_max_geometric"] > 2 * report["e_max"]
     geo = comparison.compare_case(c.replace({"mujoco.kinematics": "geometric"}), methods=("mujoco",)).report["mujoco"]
-    assert geo["kinematics"] == "geometric" and geo["e_max"] == geo["e_max_geometric"] > 0.02
+    assert geo["kinematics"] == "geometric" and geo["e_max"] > 0.02
+    # from the geometric side the split reruns the same linear chain and finds the same effect
+    assert geo["e_max_linear_kinematics"] == pytest.approx(report["e_max"], rel=1e-12)
     assert geo["geometric_effect"] == pytest.approx(report["geometric_effect"], rel=1e-9)  # the same two runs
     # large rotations are second order in the amplitude, the solver's error is not: halving a0 quarters the
     # geometric effect (measured 3.87 % -> 0.975 %, ratio 3.97: the a0^4 term is < 1 %) and leaves the linear
@@ -227,9 +244,12 @@ def test_resonance_warns_and_compare_splits_the_geometric_part():
     report = comparison.compare_case(_resonant(), methods=("mujoco",)).report
     assert "small-deflection range" in report["linear_validity"]["message"]
     mj = report["mujoco"]
-    # measured: the solver's e_max 0.009 %; the geometric chain's 6.1 %, all of it the geometric effect (physics)
-    assert mj["e_max"] == mj["e_max_linear_kinematics"] < 0.005 and mj["geometric_effect"] > 0.03
+    # measured: the solver's e_max 0.009 %; the geometric effect 6.1 %, ~690 x the solver's: the difference is physics
+    assert mj["e_max"] < 0.005 and mj["geometric_effect"] > 0.03 and mj["geometric_effect"] > 100 * mj["e_max"]
     assert abs(mj["e_max_geometric"] - mj["geometric_effect"]) < 0.005  # the whole difference is the geometric part
+    # the physics: large rotations detune the resonance, lowering its peak (measured 0.962 of the linear peak)
+    ref, geo = analytic.trace(_resonant()), run.trace(_resonant(), linear=False)
+    assert np.max(np.abs(geo.w_star)) < 0.99 * np.max(np.abs(ref.w_star))
 
 
 def test_bundled_cases_do_not_warn():

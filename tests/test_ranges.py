@@ -137,16 +137,22 @@ def test_units_mistake_is_refused_by_the_cli(tmp_path):
     assert "pipette.length = 1.1 m" in r.stderr and "case files are SI" in r.stderr
 
 
-@pytest.mark.parametrize("data,command", [
-    (MM, ["compare"]),
-    (LENGTH_ONLY, ["compare"]),
-    (LENGTH_ONLY, ["trace", "--method", "mujoco", "--out", "t.csv"]),
-    (physical(excitation={"amplitude": 12.0}), ["trace", "--method", "mujoco", "--out", "t.csv"]),
+# every length in mm is a 1.1 m tube (lambda ~ 5e-7): the drive's wave is far shorter than any automatic
+# chain resolves (MuJoCo was 92-100 % off at N = 32-64), so the design refuses it rather than run it
+FLEXIBLE = "the chain's first unmatched mode"
+
+
+@pytest.mark.parametrize("data,command,cause", [
+    (MM, ["compare"], FLEXIBLE),
+    (LENGTH_ONLY, ["compare"], FLEXIBLE),
+    (LENGTH_ONLY, ["trace", "--method", "mujoco", "--out", "t.csv"], FLEXIBLE),
+    (physical(excitation={"amplitude": 12.0}), ["trace", "--method", "mujoco", "--out", "t.csv"], "base amplitude"),
 ], ids=["all-mm-compare", "length-mm-compare", "length-mm-trace", "amplitude-um-trace"])
-def test_ill_posed_case_fails_with_its_cause_not_a_library_message(tmp_path, data, command):
+def test_ill_posed_case_fails_with_its_cause_not_a_library_message(tmp_path, data, command, cause):
     (tmp_path / "c.toml").write_text(to_toml({"case": {"check_ranges": False}, **data}))
     r = _cli([command[0], "c.toml", *command[1:]], tmp_path)
     _clean(r.stderr)
     assert r.returncode in (0, 2)
+    assert r.returncode == 2 and cause in r.stderr and "units (SI)" in r.stderr and not (tmp_path / "t.csv").exists()
     if r.returncode == 2:
         assert r.stderr.startswith("pipette: error: ")

@@ -35,6 +35,15 @@ def _sweep(methods=("numeric",), vary=None, **sweep_keys):
 
 
 # ------------------------------------------------------------------------------- points
+def test_unset_removes_a_base_key_from_every_point():
+    # fig6_mercury's follower load (zeta = 0.07) removed: every point is the spring tip without it
+    s = sweep.from_dict(_sweep(unset=["membrane.axial_force"]))
+    assert len(s.points) == 4 and all(p.case.groups.zeta == 0.0 for p in s.points)
+    assert sweep.from_dict(_sweep()).points[0].case.groups.zeta > 0.0
+    with pytest.raises(CaseError, match=r"sweep.unset: membrane.colour: not in the base case"):
+        sweep.from_dict(_sweep(unset=["membrane.colour"]))
+
+
 def test_product_order_ranges_and_zip():
     s = sweep.from_dict({"sweep": {"base": "fig6_mercury", "methods": ["numeric"]},
                          "vary": {"fill": {"material": ["empty", "fluorinert", "mercury"]},

@@ -199,7 +199,7 @@ def test_mujoco_vs_fe_reference():
     c = _short("fig5_empty_nonlinear_drag", 1.0, 201)
     ref = nonlinear.trace(c)
     mj = run.trace(c)
-    assert metrics.compare(ref, mj)["e_max"] < 1e-2
+    assert metrics.compare(ref, mj)["e_max"] < 2.5e-3  # 2x the measured, as tests/test_mujoco_sim.py's paper bounds
 
 
 def test_render_refuses():

@@ -246,7 +246,7 @@ def test_study_quick(study):
     for series in s["series"].values():
         assert np.all(np.isfinite(series["omega"])) and np.all(np.isfinite(series["peak_w_star"]))
         assert np.all(np.diff(np.array(series["omega"]), axis=1) > 0)  # ordered, distinct modes
-    assert s["mujoco_overlay"]["e_max"] < 0.03  # measured 1.5 % (N = 16, 3 periods)
+    assert s["mujoco_overlay"]["e_max"] < 0.02  # the default's contract; measured 1.15 % (partial fill), 0.92 % (taper)
     if variant == "partial-fill":
         assert s["limits"]["full_at_1"]["e_max"] < 1e-4  # FEM vs analytic, measured 1.3e-5
         assert s["limits"]["empty_at_0.01"]["e_max"] < 5e-4  # measured 1.6e-4
