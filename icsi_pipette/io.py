@@ -10,6 +10,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from icsi_pipette.errors import SimulationError
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
     """Write through a temporary file in the target folder, then rename: never half a file."""
@@ -54,7 +56,11 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray], comments:
 
 
 def write_columns(path: str | os.PathLike, columns: dict[str, np.ndarray], meta: dict[str, Any] | None = None) -> None:
-    """CSV (meta as '# key: value' lines) or, for a .npz path, one array per column plus `meta` (JSON)."""
+    """CSV (meta as '# key: value' lines) or, for a .npz path, one array per column plus `meta` (JSON).
+    SimulationError, nothing written, for a column with NaN or Inf (it would look like a result)."""
+    bad = [k for k, v in columns.items() if not np.all(np.isfinite(np.asarray(v, dtype=float)))]
+    if bad:
+        raise SimulationError(f"{path}: non-finite {bad[0]} values (accepted: finite values; not written)")
     if pathlib.Path(path).suffix.lower() != ".npz":
         return write_csv(path, columns, comments=meta)
     arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}

@@ -37,7 +37,8 @@ class Trace:
 
     def _si(self, what: str) -> tuple[float, float]:
         if self.si is None:
-            raise PipetteError(f"Trace.{what}: a scaled case ([scaled]) has no SI values; use the *_star arrays")
+            raise PipetteError(f"Trace.{what}: no SI scale: a scaled case ([scaled]), or a trace not made by "
+                               "ip.trace / sim/solvers.py trace; use the *_star arrays")
         return self.si
 
     @property
@@ -55,19 +56,16 @@ class Trace:
         """(S,) base (shoulder) position [m] = a0 w*(0, t)."""
         return np.asarray(self.base_star) * self._si("base_m")[1]
 
-    def columns(self, si: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
-        """Named output columns, each (S,): t_star, w_star, base_star (and w_z_star in 3D); with
-        si = (f0 [Hz], a0 [m]) (default: the trace's own) also t_s, base_m, w_m (and w_z_m)."""
-        si = self.si if si is None else si
+    def columns(self) -> dict[str, np.ndarray]:
+        """Named output columns, each (S,): t_star, w_star, base_star (and w_z_star in 3D) and, with
+        an SI scale, t_s, base_m, w_m (and w_z_m)."""
         cols = {"t_star": self.t_star, "w_star": self.w_star, "base_star": self.base_star}
         if self.w_z_star is not None:
             cols["w_z_star"] = self.w_z_star
-        if si is not None:
-            f0, a0 = si
-            cols |= {"t_s": np.asarray(self.t_star) / f0, "base_m": np.asarray(self.base_star) * a0,
-                     "w_m": np.asarray(self.w_star) * a0}
+        if self.si is not None:
+            cols |= {"t_s": self.t_s, "base_m": self.base_m, "w_m": self.w_m}
             if self.w_z_star is not None:
-                cols["w_z_m"] = np.asarray(self.w_z_star) * a0
+                cols["w_z_m"] = np.asarray(self.w_z_star) * self.si[1]
         return cols
 
     def header(self) -> dict[str, Any]:

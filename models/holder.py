@@ -109,27 +109,21 @@ def axial_steps(pulse: Pulse, *, timestep: float, steps: int, start: int = 0) ->
 class HolderDesign:
     """What the holder module decided, in model units (mass rhoA L, time 1/f0, length L).
 
-    mass: M_h; stiffness, damping: the pre-warped k_m, c_m the engine uses (k_h, c_h: continuous);
-    omega: 2 pi f_h; decay: eps_h; coupling: e; amplitude: target post-pulse shoulder amplitude
-    (model length); peak_force: peak axial force (model force rhoA L^2 f0^2, in the run's kinematics;
-    for width 0 the axial impulse);
-    impulse: lateral impulse e P_peak int p; t0: effective start of the post-pulse decaying sine;
-    factor: F(s) of the pulse (continuous); timestep: dt.
+    mass: M_h; stiffness, damping: the pre-warped k_m, c_m the engine uses; omega: 2 pi f_h; decay:
+    eps_h; coupling: e; peak_force: peak axial force (model force rhoA L^2 f0^2, in the run's
+    kinematics; for width 0 the axial impulse); impulse: lateral impulse e P_peak int p; t0:
+    effective start of the post-pulse decaying sine; timestep: dt; fluid_drag: the holder box's own.
     """
 
     mass: float
     stiffness: float
     damping: float
-    stiffness_continuous: float
-    damping_continuous: float
     omega: float
     decay: float
     coupling: float
-    amplitude: float
     peak_force: float
     impulse: float
     t0: float
-    factor: complex
     timestep: float
     fluid_drag: float
 
@@ -179,16 +173,12 @@ def holder_design(case: Case, *, timestep: float, amplitude: float, kinematic_sc
     if pl.peak_force_star is not None:
         peak = pl.peak_force_star * kinematic_scale
         impulse = h.coupling * peak * unit_j
-        amp = impulse * gain
-    else:
-        amp = pl.amplitude_star * amplitude
-        impulse = amp / gain
+    else:  # the peak force that gives the shoulder the amplitude asked for
+        impulse = pl.amplitude_star * amplitude / gain
         peak = impulse / (h.coupling * unit_j)
     drag = 3 * math.pi * viscosity * math.sqrt(6 * holder_inertia / m)
-    return HolderDesign(mass=m, stiffness=k_m * m, damping=c_m * m, stiffness_continuous=h.stiffness_star,
-                        damping_continuous=h.damping_star, omega=om, decay=dec, coupling=h.coupling, amplitude=amp,
-                        peak_force=peak, impulse=impulse, t0=t0, factor=spectral_factor(pl, complex(-dec, om)),
-                        timestep=timestep, fluid_drag=drag)
+    return HolderDesign(mass=m, stiffness=k_m * m, damping=c_m * m, omega=om, decay=dec, coupling=h.coupling,
+                        peak_force=peak, impulse=impulse, t0=t0, timestep=timestep, fluid_drag=drag)
 
 
 def lateral_controls(case: Case, des: HolderDesign, *, steps: int, start: int = 0) -> np.ndarray:

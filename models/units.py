@@ -44,19 +44,10 @@ class ModelUnits:
 
     amplitude: float  # model displacement per unit w*: a0 / L
     outer_radius: float  # Do / (2 L), drawn radius of the capsules
-    inner_radius: float  # Di / (2 L)
     nominal: bool  # True: the geometry above is the paper's nominal one (group-only case)
     length_m: float  # L [m]
     time_s: float | None  # 1 / f0 [s]
     mass_kg: float | None  # rhoA L [kg]
-
-    def w_star(self, y_model):
-        """Model lateral displacement -> w* (= w / a0)."""
-        return y_model / self.amplitude
-
-    def y_model(self, w_star):
-        """w* -> model lateral displacement."""
-        return w_star * self.amplitude
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,10 +78,9 @@ def _units(case: Case) -> ModelUnits:
     if p is None:
         return ModelUnits(amplitude=NOMINAL_AMPLITUDE / NOMINAL_LENGTH,
                           outer_radius=NOMINAL_OUTER_DIAMETER / (2 * NOMINAL_LENGTH),
-                          inner_radius=NOMINAL_INNER_DIAMETER / (2 * NOMINAL_LENGTH),
                           nominal=True, length_m=NOMINAL_LENGTH, time_s=None, mass_kg=None)
     return ModelUnits(amplitude=p.amplitude / p.length, outer_radius=p.outer_diameter / (2 * p.length),
-                      inner_radius=p.inner_diameter / (2 * p.length), nominal=False, length_m=p.length,
+                      nominal=False, length_m=p.length,
                       time_s=1.0 / p.frequency, mass_kg=p.mass_per_length * p.length)
 
 

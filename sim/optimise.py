@@ -34,6 +34,7 @@ from icsi_pipette.models.materials import FILLS
 from icsi_pipette.models.params import HOLDER_COUPLING, HOLDER_MASS_KG, Case
 from icsi_pipette.models.problem import CONSTRAINTS, Objective, Problem, Scenario
 from icsi_pipette.sim import executors, journal, solvers
+from icsi_pipette.sim.chain_design import output_interval
 from icsi_pipette.sim.sweep_points import one_line
 
 PENALTY = 1e3  # objective of an infeasible or failed design (plus its relative constraint violation)
@@ -82,8 +83,7 @@ def build(problem: Problem, values: dict, quick: bool = False) -> Design:
         shaper = shaping.custom(times, [1.0] + [float(drive[f"drive.train.a{i}"]) for i in range(1, n + 1)], wn, zeta)
     else:
         shaper = shaping.design(drive["drive.shaper"], wn, zeta, tolerance=float(drive["drive.tolerance"]))
-    dt_out = case.periods / (case.samples - 1)
-    return Design(values=dict(values), case=case, factor=factor, shaper=shaper.quantised(dt_out),
+    return Design(values=dict(values), case=case, factor=factor, shaper=shaper.quantised(output_interval(case)),
                   holder_table={"mass": mass, "coupling": coupling})
 
 
@@ -101,7 +101,7 @@ def response(d: Design, method: str | None = None) -> tuple[np.ndarray, np.ndarr
     (or `method` with a prescribed base: "mujoco" superposes the MuJoCo chain's unshaped run)."""
     method = method or solvers.reference_method(d.case)
     tr = solvers.trace(d.case, method)
-    dt = tr.t_star[1] - tr.t_star[0]
+    dt = output_interval(d.case)  # the grid the shaper was quantised to
     return (tr.t_star, d.factor * superpose(tr.w_star, d.shaper, dt), d.factor * superpose(tr.base_star, d.shaper, dt),
             method)
 

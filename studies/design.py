@@ -17,7 +17,7 @@ import time
 from typing import Any
 
 import icsi_pipette.progress
-from icsi_pipette.io import write_json
+from icsi_pipette.io import write_json, write_text
 from icsi_pipette.models import problem
 from icsi_pipette.renders import design_plots
 from icsi_pipette.sim import journal, optimise
@@ -115,7 +115,7 @@ def run_problem(spec: str | os.PathLike, *, out_dir: str | os.PathLike | None = 
         summary["video"] = _video(prob, results[-1], keys, out, quick)
     summary["wall_s"] = round(time.perf_counter() - t_start, 2)
     write_json(out / f"{prob.name}.json", summary)
-    (out / f"{prob.name}.md").write_text(markdown(summary))
+    write_text(out / f"{prob.name}.md", markdown(summary))
     return summary
 
 

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from icsi_pipette.io import write_text
 from icsi_pipette.models import casefile, shaping, units
 from icsi_pipette.renders import design_plots
 from icsi_pipette.sim import environment, holder, optimise
@@ -213,7 +214,7 @@ def run(out_dir: str | pathlib.Path, *, quick: bool = False, progress: bool | No
                    for r in res["rows"] if r["shaper"] != "none" and r["frequency_error"] == 0.0}
         summary["cases"][name] = {**res, "nominal": nominal, "figure": str(png)}
     summary["feedback"] = _feedback_study(out, QUICK_GAINS if quick else GAINS)
-    (out / "shaping.md").write_text(markdown(summary))
+    write_text(out / "shaping.md", markdown(summary))
     return summary
 
 

@@ -71,7 +71,7 @@ def test_trace_arrays_by_name_and_in_si(tmp_path):
         np.testing.assert_array_equal(z["w_star"], tr.w_star)
     with pytest.raises(ip.PipetteError, match=r"\.csv"):
         tr.to_csv(tmp_path / "t.txt")
-    with pytest.raises(ip.PipetteError, match="no SI values"):
+    with pytest.raises(ip.PipetteError, match="no SI scale: a scaled case"):
         ip.trace(ip.load_case("fig5_mercury_scaled"), "analytic").t_s
 
 

@@ -10,7 +10,7 @@ import pytest
 from casedata import physical, to_toml
 
 from icsi_pipette import cli
-from icsi_pipette.errors import CaseError
+from icsi_pipette.errors import CaseError, SimulationError
 from icsi_pipette.models import casefile
 
 # Values checked in ../shared/PHYSICS-NOTES.md, printed there to 4 significant digits (kappa to
@@ -239,6 +239,12 @@ def test_cli_trace_refuses_non_finite_values(tmp_path, capsys, monkeypatch):
     assert cli.main(["trace", "fig4_mercury", "--method", "analytic", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "non-finite w_star" in err and not out.exists()
+    # the same guard for the API's writers (icsi_pipette/io.py write_columns)
+    tr = nan_trace(casefile.load("fig4_mercury"))
+    for path in (tmp_path / "t.csv", tmp_path / "t.npz"):
+        with pytest.raises(SimulationError, match="non-finite w_star values"):
+            tr.to_csv(path) if path.suffix == ".csv" else tr.to_npz(path)
+        assert not path.exists()
 
 
 def test_si_conversions_need_a_physical_case():
