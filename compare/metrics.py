@@ -39,6 +39,13 @@ def compare(reference: Trace, other: Trace) -> dict[str, float]:
     }
 
 
+def geometric_effect(reference: Trace, linear: Trace, geometric: Trace) -> float:
+    """max |w_geometric - w_linear| / max |w_ref|: the MuJoCo chain's large-rotation effect (its run
+    at the true amplitude against its run with linear kinematics) relative to the reference's peak;
+    three traces on one grid."""
+    return float(np.max(np.abs(geometric.w_star - linear.w_star)) / np.max(np.abs(reference.w_star)))
+
+
 # ------------------------------------------------------------------------------ linear validity
 # Euler-Bernoulli's small-deflection range (docs/PHYSICS.md, "Linear validity"): the bending deflection
 # relative to the moving clamp, max |w - b| / L, and the slope max |w'| of the LINEAR prediction at the

@@ -46,11 +46,8 @@ def plain_calibration(groups: Groups, segments: int, profile: Profile | None = N
         h, m, com, inertia = profiled_rods(profile, segments)
         return rods(h, m, com, inertia, profiled_stiffness(groups, profile, h), source="profiled plain",
                     method="plain")
-    n = segments
-    h = np.full(n, 1.0 / n)
-    k = np.full(n, groups.lam / h[0])
-    k[0] *= 2.0
-    return rods(h, h.copy(), h / 2, h**3 / 12, k)
+    h = np.full(segments, 1.0 / segments)
+    return rods(h, h.copy(), h / 2, h**3 / 12, calibration.plain_stiffness(groups, h))
 
 
 @functools.lru_cache(maxsize=64)

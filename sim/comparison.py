@@ -6,8 +6,6 @@ from __future__ import annotations
 import time
 from typing import Any, Sequence
 
-import numpy as np
-
 from icsi_pipette.compare import metrics
 from icsi_pipette.errors import SimulationError
 from icsi_pipette.models.params import Case, planar_only
@@ -50,12 +48,6 @@ def compare_case(case: Case, *, station: float = 1.0, segments: int | None = Non
     return Comparison(report=report, reference=ref, traces=traces)
 
 
-def geometric_effect(ref, lin, geo) -> float:
-    """max |w_geometric - w_linear| / max |w_ref|: the chain's large-rotation effect relative to the
-    reference's peak (three Traces on one grid)."""
-    return float(np.max(np.abs(geo.w_star - lin.w_star)) / np.max(np.abs(ref.w_star)))
-
-
 def _kinematics_split(case: Case, station: float, segments: int | None, ref, tr) -> dict[str, Any]:
     """The MuJoCo difference split into what it is, from the same chain run with the other kinematics:
     the linear chain against the reference (the solver's own error: e_max_linear_kinematics), the
@@ -74,5 +66,5 @@ def _kinematics_split(case: Case, station: float, segments: int | None, ref, tr)
             "solver error); the solver's own error is e_max_linear_kinematics")
     return {"e_max_linear_kinematics": metrics.compare(ref, lin)["e_max"],
             "e_max_geometric": metrics.compare(ref, geo)["e_max"],
-            "geometric_effect": geometric_effect(ref, lin, geo),
+            "geometric_effect": metrics.geometric_effect(ref, lin, geo),
             "geometric_note": note}

@@ -47,6 +47,5 @@ def euler_equivalent(omega: float, drag: float, dt: float) -> tuple[float, float
     """The continuous mode (omega_n, kappa_n) whose exact roots exp(s dt) are the roots of
     semi-implicit Euler's modal map z^2 - (2 - c dt - w^2 dt^2) z + (1 - c dt) for a model mode
     (w, c): s_1 s_2 = omega_n^2, -(s_1 + s_2) = kappa_n, s = ln z / dt (either root pair)."""
-    z = np.roots([1.0, -(2.0 - drag * dt - omega**2 * dt**2), 1.0 - drag * dt]).astype(complex)
-    s = np.log(z) / dt
+    s = np.log(euler_roots(omega, drag, dt).astype(complex)) / dt
     return float(np.sqrt(np.abs(s[0] * s[1]))), float(-np.real(s[0] + s[1]))

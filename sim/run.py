@@ -153,6 +153,8 @@ def _simulate(case: Case, *, stations: Sequence[float], segments: int | None, ph
         cal_name = des.calibration.source
         ph = physics.load(case, des)
         ph.model.ptr.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR  # we read the state, not sensors
+    else:
+        ph.reset()  # a given model starts at rest, not where its last run ended
     clk = clock(case, ph, linear)
     channels = [("drive", case.base, clk.amp)]
     controls = drive_controls(ph, clk, channels)
@@ -226,6 +228,8 @@ def _simulate_3d(case: Case, *, stations: Sequence[float], segments: int | None,
         des = chain_design.design_3d(case, segments=segments)
         cal_name = " | ".join(f"plane {j}: {d.calibration.source}" for j, d in enumerate(des, start=1))
         ph = physics.load(case, des)
+    else:
+        ph.reset()
     clk = clock(case, ph, linear)
     if not clk.stride:
         raise SimulationError(f"{case.name}: a 3D run needs a timestep dividing the output interval "

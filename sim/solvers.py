@@ -24,7 +24,6 @@ from icsi_pipette.sim import holder, run
 
 TRACE_METHODS = ("analytic", "numeric", "mujoco", "holder")
 MODE_METHODS = ("analytic", "numeric", "mujoco")
-LABELS = {"analytic": "analytic", "numeric": "FEM", "mujoco": "MuJoCo", "holder": "MuJoCo + holder"}
 
 
 def _check(method: str, accepted: tuple[str, ...]) -> None:

@@ -3,7 +3,7 @@
 
 For each paper case and a0 on a factor-2 grid, the chain runs with geometric kinematics (the true
 a0/L) and with linear kinematics (the linear PDE); their difference relative to the analytic peak is
-the geometric effect (sim/comparison.py `geometric_effect`), beside linear_validity's verdict and
+the geometric effect (compare/metrics.py `geometric_effect`), beside linear_validity's verdict and
 estimate (compare/metrics.py). Per case: the exponent p of effect ~ a0^p from the two smallest a0,
 and the a0 at which the effect reaches LEVELS (log-log interpolation between grid points).
 Writes amplitude.png and amplitude.md into out_dir.
@@ -20,7 +20,7 @@ from icsi_pipette.compare import metrics
 from icsi_pipette.io import write_text
 from icsi_pipette.models import casefile
 from icsi_pipette.renders import study_plots
-from icsi_pipette.sim import comparison, run, solvers
+from icsi_pipette.sim import run, solvers
 
 CASES = ("fig3_mercury", "fig3_empty", "fig4_mercury", "fig4_empty", "fig5_mercury", "fig5_empty",
          "fig6_mercury", "fig6_empty")
@@ -57,7 +57,7 @@ def run_study(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | No
                 lin, geo = run.trace(c, linear=True, progress=False), run.trace(c, linear=False, progress=False)
                 v = metrics.linear_validity(c)
                 rows.append({"a0_m": a0, "a0_over_L": a0 / c.physical.length,
-                             "geometric_effect": comparison.geometric_effect(ref, lin, geo),
+                             "geometric_effect": metrics.geometric_effect(ref, lin, geo),
                              "e_max_linear_kinematics": metrics.compare(ref, lin)["e_max"],
                              "e_max_geometric": metrics.compare(ref, geo)["e_max"],
                              "estimate": v["geometric_estimate"], "slope": v["slope"], "deflection": v["deflection"],

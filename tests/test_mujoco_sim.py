@@ -63,6 +63,14 @@ def test_drive_realises_the_base_history(kind, tmp_path):
     assert np.max(np.abs(tr.w_star - tr.base_star)) > 1e-2  # the tip did respond
 
 
+def test_a_given_model_runs_from_rest_every_time():
+    # simulate(ph=...) twice on one loaded model: the second run starts at rest too (identical traces)
+    c = _scaled({"lambda": 0.47, "kappa": 5.6}, periods=0.3, samples=31, mujoco_table={"segments": 6})
+    ph = physics.load_case(c)
+    first, second = run.simulate(c, ph=ph).w_star, run.simulate(c, ph=ph).w_star
+    np.testing.assert_array_equal(first, second)
+
+
 def test_tip_station_matches_the_engine_sensor():
     c = _scaled({"lambda": 0.47, "kappa": 5.6}, periods=0.3, samples=31, mujoco_table={"segments": 6})
     ph = physics.load_case(c)
