@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+import functools
 
 import numpy as np
 
@@ -38,63 +38,54 @@ class BaseMotion:
             return np.where(t >= 0, np.exp(-self.eta * t) * np.sin(2 * np.pi * t + self.phase), 0.0)
         if self.kind == "tanh_step":
             return np.where(t >= 0, np.tanh(self.step_rate * t), 0.0)
-        return self._interpolant()(t)
+        return self._sampled(t, 0)
+
+    def _shape_derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g', g'') of the kind's shape."""
+        if self.kind == "decaying_sine":
+            e, w = np.exp(-self.eta * t), 2 * np.pi
+            wt = w * t + self.phase
+            return (e * (w * np.cos(wt) - self.eta * np.sin(wt)),
+                    e * ((self.eta**2 - w**2) * np.sin(wt) - 2 * self.eta * w * np.cos(wt)))
+        if self.kind == "tanh_step":
+            th = np.tanh(self.step_rate * t)  # no cosh overflow
+            return self.step_rate * (1 - th**2), -2 * self.step_rate**2 * th * (1 - th**2)
+        return self._sampled(t, 1), self._sampled(t, 2)
 
     def _onset(self, t: np.ndarray) -> np.ndarray:
         if self.onset == "impulsive":
             return np.ones_like(t)
         return np.where(t >= 0, -np.expm1(-((t / self.onset_time) ** 2)), 0.0)
 
-    def _interpolant(self) -> Callable[[np.ndarray], np.ndarray]:
+    @functools.cached_property
+    def _spline(self):
+        """The sampled history's natural cubic spline, built once (a frozen dataclass caches it)."""
         from scipy.interpolate import CubicSpline
 
-        ts, ws = np.asarray(self.t_samples), np.asarray(self.w_samples)
-        spline = CubicSpline(ts, ws, bc_type="natural")
-        return lambda t: np.where(t < ts[0], 0.0, np.where(t > ts[-1], ws[-1], spline(np.clip(t, ts[0], ts[-1]))))
+        return CubicSpline(np.asarray(self.t_samples), np.asarray(self.w_samples), bc_type="natural")
+
+    def _sampled(self, t: np.ndarray, order: int) -> np.ndarray:
+        """The spline's `order`-th derivative: 0 before the first sample; after the last, the held
+        value (order 0) or 0."""
+        ts = self._spline.x
+        tc = np.clip(t, ts[0], ts[-1])
+        if order == 0:
+            return np.where(t < ts[0], 0.0, np.where(t > ts[-1], self.w_samples[-1], self._spline(tc)))
+        return np.where((t >= ts[0]) & (t <= ts[-1]), self._spline(tc, order), 0.0)
 
     def velocity(self, t: np.ndarray | float) -> np.ndarray:
         """dw*(0,t*)/dt* (one-sided from the right at t = 0)."""
         t = np.asarray(t, dtype=float)
         g, s = self._shape(t), self._onset(t)
-        if self.kind == "decaying_sine":
-            wt = 2 * np.pi * t + self.phase
-            dg = np.exp(-self.eta * t) * (2 * np.pi * np.cos(wt) - self.eta * np.sin(wt))
-        elif self.kind == "tanh_step":
-            dg = self.step_rate * (1 - np.tanh(self.step_rate * t) ** 2)  # no cosh overflow
-        else:
-            dg = self._interpolant_derivative()(t)
+        dg = self._shape_derivatives(t)[0]
         ds = np.zeros_like(t) if self.onset == "impulsive" else 2 * t / self.onset_time**2 * np.exp(-((t / self.onset_time) ** 2))
         return np.where(t >= 0, dg * s + g * ds, 0.0)
-
-    def _interpolant_derivative(self) -> Callable[[np.ndarray], np.ndarray]:
-        from scipy.interpolate import CubicSpline
-
-        ts = np.asarray(self.t_samples)
-        d = CubicSpline(ts, np.asarray(self.w_samples), bc_type="natural").derivative()
-        return lambda t: np.where((t < ts[0]) | (t > ts[-1]), 0.0, d(np.clip(t, ts[0], ts[-1])))
 
     def acceleration(self, t: np.ndarray | float) -> np.ndarray:
         """d^2 w*(0,t*)/dt*^2 for t* > 0 (the impulsive start's jump is in `initial_velocity`)."""
         t = np.asarray(t, dtype=float)
         g, s = self._shape(t), self._onset(t)
-        if self.kind == "decaying_sine":
-            e, w = np.exp(-self.eta * t), 2 * np.pi
-            wt = w * t + self.phase
-            dg = e * (w * np.cos(wt) - self.eta * np.sin(wt))
-            ddg = e * ((self.eta**2 - w**2) * np.sin(wt) - 2 * self.eta * w * np.cos(wt))
-        elif self.kind == "tanh_step":
-            th = np.tanh(self.step_rate * t)
-            dg = self.step_rate * (1 - th**2)
-            ddg = -2 * self.step_rate**2 * th * (1 - th**2)
-        else:
-            from scipy.interpolate import CubicSpline
-
-            ts = np.asarray(self.t_samples)
-            sp = CubicSpline(ts, np.asarray(self.w_samples), bc_type="natural")
-            inside = (t >= ts[0]) & (t <= ts[-1])
-            tc = np.clip(t, ts[0], ts[-1])
-            dg = np.where(inside, sp.derivative()(tc), 0.0)
-            ddg = np.where(inside, sp.derivative(2)(tc), 0.0)
+        dg, ddg = self._shape_derivatives(t)
         if self.onset == "impulsive":
             return np.where(t >= 0, ddg, 0.0)
         u = (t / self.onset_time) ** 2

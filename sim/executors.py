@@ -67,16 +67,25 @@ def processes(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
-                 function: Function | None = None, prefix: str = "sweep-point") -> Iterator[dict[str, Any]]:
+def dask_client(scheduler: str):
+    """A distributed.Client connected to `scheduler` (PipetteError in one line without Dask or a cluster)."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise PipetteError("--scheduler needs Dask: pip install 'icsi-pipette[dask]'") from None
     try:
-        client = Client(scheduler, timeout="20s")
+        return Client(scheduler, timeout="20s")
     except (OSError, TimeoutError) as e:
         raise PipetteError(f"--scheduler {scheduler}: cannot connect: {one_line(e)}") from None
+
+
+def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | None, *,
+                 function: Function | None = None, prefix: str = "sweep-point", client=None) -> Iterator[dict[str, Any]]:
+    """Rows of `tasks` on the Dask cluster at `scheduler`; client: a connected Client to reuse (a
+    design's generations), else one is opened and closed for these tasks."""
+    own = client is None
+    client = dask_client(scheduler) if own else client  # first: its one-line error without Dask
+    from distributed import as_completed
     futures = []
     try:
         # keys from the point hashes: a point already held by a long-lived cluster is not rerun
@@ -89,4 +98,5 @@ def dask_cluster(tasks: list[dict[str, Any]], workers: int, scheduler: str | Non
                 yield failed_row(by_key[f.key], e)
     finally:
         client.cancel(futures)
-        client.close()
+        if own:
+            client.close()

@@ -224,9 +224,10 @@ class Evaluator:
         self.computed = self.reused = 0
         self.seen: dict[str, dict] = {}  # this run's designs, in first-seen order
         self.fd = journal.open_journal(self.path)
-        self.pool = None
-        if scheduler:
-            self.executor, self.label = executors.dask_cluster, "dask"
+        self.pool = self.client = None
+        if scheduler:  # one connection for the whole run (a generation is a small batch)
+            self.client = executors.dask_client(scheduler)
+            self.executor, self.label = functools.partial(executors.dask_cluster, client=self.client), "dask"
         elif workers > 1:  # one pool for the whole run (a generation is a small batch)
             self.pool = executors.process_pool(workers)
             self.executor = functools.partial(executors.processes, pool=self.pool)
@@ -241,6 +242,9 @@ class Evaluator:
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
             self.pool = None
+        if self.client is not None:
+            self.client.close()
+            self.client = None
 
     def decode(self, x) -> dict:
         return {v.key: v.decode(xi) for v, xi in zip(self.problem.variables, x)}
