@@ -9,26 +9,22 @@ from __future__ import annotations
 
 import math
 import pathlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from icsi_pipette.models.params import Pulse
 from icsi_pipette.renders import canvas
 from icsi_pipette.results import Trace
 
 
 # ------------------------------------------------------------------------------- holder study
 def holder_figures(data: dict, out_dir: str | pathlib.Path, *, base: Callable[[np.ndarray], np.ndarray],
-                   eta: float, widths: Sequence[float], shapes: Sequence[str]) -> list[str]:
+                   factors: dict[str, tuple[np.ndarray, np.ndarray]]) -> list[str]:
     """holder_shoulder/mass_ratio/traces/pulse.png in out_dir (studies/holder.py compute's data).
 
-    base: the paper's base motion w*(0, t*) the shoulder is drawn against (fig5_mercury's); eta its
-    decay rate (the pulse's spectral factor is taken at s = -eta + 2 pi i); widths (holder periods)
-    and shapes: the pulse study's grid, for its F(s) lines."""
-    from icsi_pipette.models.holder import spectral_factor  # imports mujoco: only here
-
+    base: the paper's base motion w*(0, t*) the shoulder is drawn against (fig5_mercury's); factors:
+    {pulse shape: (widths (K,) in holder periods, F(s) (K,) complex)}, the pulse study's predicted lines."""
     plt = canvas.pyplot()
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -76,17 +72,13 @@ def holder_figures(data: dict, out_dir: str | pathlib.Path, *, base: Callable[[n
     files.append(canvas.save(fig, out / "holder_traces.png", dpi=110, tight=True))
 
     fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    s = complex(-eta, 2 * math.pi)
-    fine = np.linspace(0.0, max(widths), 401)
 
     def centred(phase, w):  # arg F relative to the pulse centre (w / 2): ~0 or pi for symmetric pulses
         return np.angle(np.exp(1j * (np.asarray(phase) + math.pi * np.asarray(w))))
 
-    for shape in shapes:
+    for shape, (fine, f) in factors.items():
         rows = [r for r in data["pulse"] if r["shape"] == shape]
         w = np.array([r["width_periods"] for r in rows])
-        f = np.array([spectral_factor(Pulse(shape=shape, width_star=x, repetition_star=1e-3, amplitude_star=1.0), s)
-                      for x in fine])
         (line,) = ax[0].plot(w, [r["gain"] for r in rows], "o", ms=4, label=f"{shape} (MuJoCo)")
         ax[0].plot(fine, np.abs(f), "-", color=line.get_color(), lw=1)
         ax[1].plot(w, centred([r["phase"] for r in rows], w), "o", ms=4, color=line.get_color())

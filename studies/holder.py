@@ -124,14 +124,25 @@ def write(out_dir: str | pathlib.Path, *, summary_path: str | pathlib.Path | Non
     with icsi_pipette.progress.bar(STAGES + 1, "holder study", progress=progress, unit="stage") as bar:
         data = compute(bar=bar)
         m5 = casefile.load("fig5_mercury")
-        files = study_plots.holder_figures(data, out_dir, base=m5.base, eta=m5.groups.eta, widths=WIDTHS,
-                                           shapes=SHAPES)
+        files = study_plots.holder_figures(data, out_dir, base=m5.base, factors=pulse_factors(m5.groups.eta))
         bar.update()
     summ = summary(data) | {"figures": files}
     path = pathlib.Path(summary_path) if summary_path else pathlib.Path(out_dir) / "holder_summary.json"
     write_json(path, summ)
     return {"figures": files, "summary": str(path), "wall_s": data["wall_s"],
             "ratio_below_1pct": {k: v["ratio_below_1pct"] for k, v in data["cases"].items()}}
+
+
+def pulse_factors(eta: float, points: int = 401) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{shape: (widths (points,) over 0 .. max(WIDTHS) holder periods, F(s) (points,))}: the pulse's
+    spectral factor at s = -eta + 2 pi i (models/holder.py), the pulse study's prediction."""
+    from icsi_pipette.models.holder import spectral_factor
+    from icsi_pipette.models.params import Pulse
+
+    s, fine = complex(-eta, 2 * math.pi), np.linspace(0.0, max(WIDTHS), points)
+    return {shape: (fine, np.array([spectral_factor(Pulse(shape=shape, width_star=x, repetition_star=1e-3,
+                                                                amplitude_star=1.0), s) for x in fine]))
+            for shape in SHAPES}
 
 
 def run(out_dir: str | pathlib.Path, *, quick: bool = False, progress: bool | None = None) -> dict:
