@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from icsi_pipette.errors import CaseError
-from icsi_pipette.models import plausible
+from icsi_pipette.models import plausible, units
 from icsi_pipette.models.excitation import KINDS, ONSETS, BaseMotion
 from icsi_pipette.models.materials import FILL_NAMES, FILLS, GLASS
 from icsi_pipette.models.params import (
@@ -463,13 +463,13 @@ def _read_holder_pulse(data: dict[str, Any], g: Groups, p: Physical | None, wher
     if rep_si is not None:
         rep = rep_si / f0
     elif rep is None:
-        rep = PULSE_REPETITION_HZ / (f0 or 6000.0)
+        rep = PULSE_REPETITION_HZ / (f0 or units.NOMINAL_FREQUENCY)
     w_si = u.number("width", None, lo=0.0)
     width = u.number("width_star", None, lo=0.0)
     if w_si is not None:
         width = w_si * f0
     elif width is None:
-        width = PULSE_WIDTH_S * (f0 or 6000.0)
+        width = PULSE_WIDTH_S * (f0 or units.NOMINAL_FREQUENCY)
     if width * rep >= 1.0:
         raise u._fail("width", f"the pulse (f0 x width = {width:g}) must be shorter than the repetition period "
                                f"(accepted: < {1 / rep:g} in units of 1/f0)")

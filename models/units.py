@@ -35,7 +35,7 @@ NOMINAL_LENGTH = 1.1e-3
 NOMINAL_OUTER_DIAMETER = 10e-6
 NOMINAL_INNER_DIAMETER = 8e-6
 NOMINAL_AMPLITUDE = 12e-6
-NOMINAL_FREQUENCY = 6000.0  # f0 [Hz]: only to label the time axis of group-only cases' videos
+NOMINAL_FREQUENCY = 6000.0  # f0 [Hz] of group-only cases: their videos' time axis and their default pulse in t*
 
 
 @dataclasses.dataclass(frozen=True)

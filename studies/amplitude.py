@@ -51,9 +51,10 @@ def run_study(out_dir: pathlib.Path, *, quick: bool = False, progress: bool | No
     with icsi_pipette.progress.bar(len(names) * len(amps), "amplitude", progress=progress, unit="a0") as bar:
         for name in names:
             rows = []
+            ref = None  # the linear PDE's w* (in units of a0) does not depend on a0: solved once
             for a0 in amps:
                 c = casefile.load(name).replace({"excitation.amplitude": a0, **extra})
-                ref = solvers.trace(c, solvers.reference_method(c))
+                ref = ref or solvers.trace(c, solvers.reference_method(c))
                 lin, geo = run.trace(c, linear=True, progress=False), run.trace(c, linear=False, progress=False)
                 v = metrics.linear_validity(c)
                 rows.append({"a0_m": a0, "a0_over_L": a0 / c.physical.length,
